@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.20)
+project(crease VERSION 0.1.0 LANGUAGES CXX)
+
+option(CREASE_BUILD_TESTS "Build the Catch2 test suite (crease_tests)" ON)
+option(CREASE_BUILD_BENCHMARKS "Build the Google Benchmark suite (crease_bench)" ON)
+option(CREASE_BUILD_TOOLS "Build the crease command line" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+# Same bits on every build: no fused multiply-add contraction, no fast-math.
+add_compile_options(-Wall -Wextra -ffp-contract=off)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+
+# The library is crease::crease; its target is crease_engine because `crease` is the command line.
+add_library(crease_engine
+  engine/src/world.cpp
+  engine/src/sheet_topology.cpp
+  engine/src/grid.cpp
+  systems/colouring_system.cpp
+  systems/tether_system.cpp
+  systems/diagnostics.cpp
+  systems/intersection_check.cpp
+)
+add_library(crease::crease ALIAS crease_engine)
+set_target_properties(crease_engine PROPERTIES EXPORT_NAME crease OUTPUT_NAME crease)
+target_include_directories(crease_engine
+  PUBLIC  ${PROJECT_SOURCE_DIR}/engine/include
+  PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(crease_engine PUBLIC Eigen3::Eigen TBB::tbb)
+
+if(CREASE_BUILD_TOOLS OR CREASE_BUILD_TESTS OR CREASE_BUILD_BENCHMARKS)
+  add_subdirectory(tools)
+endif()
+if(CREASE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CREASE_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

@@ -1,0 +1,135 @@
+#pragma once
+// The Crease world: sheets of paper, boxes that press them and handles that pull them.
+// Units are SI: m, kg, s, N.
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "crease/types.hpp"
+
+namespace crease {
+
+// Systems a sheet switches on (DESIGN 2: what is off costs nothing).
+enum SystemFlags : uint32_t {
+  kSystemStretch = 1u << 0,
+  kSystemBend = 1u << 1,
+  kSystemBoxCollision = 1u << 2,
+};
+
+enum class SolverMethod {
+  kColoredGaussSeidel,  // colour by colour, each colour in parallel (default)
+  kSerialGaussSeidel,   // mesh order, one thread
+};
+
+struct Material {
+  float density = 0.080f;            // areal density, kg/m^2, > 0
+  float bendingStiffness = 3e-4f;    // B, N m, >= 0
+  float stretchCompliance = 0.0f;    // per unit of sheet, m/N, >= 0 (0 = inextensible)
+  float yieldCurvature = 10.0f;      // kappa, 1/m, > 0 (used by plasticity)
+  float weakening = 0.8f;            // gamma, dimensionless, >= 0 (used by damage)
+  float friction = 0.3f;             // Coulomb coefficient against boxes, >= 0
+  float thickness = 1e-4f;           // m, > 0
+  float collisionThickness = 0.0f;   // m, >= 0; 0 = a quarter of the mean edge length
+};
+
+struct SolverSettings {
+  int substeps = 1;                  // >= 1
+  int iterations = 5;                // >= 1
+  SolverMethod method = SolverMethod::kColoredGaussSeidel;
+  float damping = 0.0f;              // velocity damping rate, 1/s, >= 0
+};
+
+struct SheetDesc {
+  std::vector<Vec3> positions;                     // rest positions, m
+  std::vector<std::array<uint32_t, 3>> triangles;  // consistently oriented
+  Material material;
+  uint32_t systems = kSystemStretch | kSystemBend;
+};
+
+struct Keyframe {
+  float time = 0;  // s
+  Vec3 offset;     // m, relative to the rest position (handles) or the box's own min and max
+};
+
+struct BoxDesc {
+  Vec3 min, max;       // m, axis-aligned, min <= max on every axis
+  float friction = 0.5f;  // Coulomb coefficient, >= 0 (the contact uses the larger of box and sheet)
+  std::vector<Keyframe> keys;  // empty = static
+};
+
+struct HandleDesc {
+  SheetId sheet;
+  std::vector<uint32_t> particles;  // sheet-local particle indices
+  std::vector<Keyframe> keys;       // offsets from the particles' rest positions
+  float release = std::numeric_limits<float>::infinity();  // s: stops driving then
+};
+
+struct WorldInfo {
+  size_t particles = 0, edges = 0, stencils = 0;
+  int stretchColours = 0, bendColours = 0;  // 0 with serial Gauss-Seidel
+  int threads = 1;
+};
+
+// Diagnostics of the current state (DESIGN 3.2); evaluated on demand, never inside step().
+struct SheetMeasures {
+  double maxEdgeStrain = 0;    // max |L'/L - 1|
+  double bendingEnergy = 0;    // J
+  double kineticEnergy = 0;    // J
+  double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
+  double maxSpeed = 0;         // m/s
+  bool finite = true;
+};
+
+class WorldState;
+
+class World {
+ public:
+  World();
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  Status setGravity(Vec3 g);                    // m/s^2, finite
+  Status setSolver(const SolverSettings& s);
+  Status setThreads(int threads);               // >= 1, or 0 for all hardware threads
+  Status setMaxParticles(size_t limit);         // refuse sheets that would exceed it
+
+  Status addSheet(const SheetDesc& desc, SheetId* id);
+  Status pin(SheetId sheet, std::span<const uint32_t> particles);
+  Status addBox(const BoxDesc& desc, BoxId* id);
+  Status addHandle(const HandleDesc& desc, HandleId* id);
+
+  // Advances by dt seconds (substeps of dt / substeps). Returns kNonFinite (naming the
+  // particle) if the state stopped being finite.
+  Status step(float dt);
+
+  double time() const;
+  WorldInfo info() const;
+  size_t particleCount(SheetId sheet) const;
+  // Copies a sheet's current positions (m) in the order they were given.
+  Status copyPositions(SheetId sheet, std::span<Vec3> out) const;
+  Status copyRestPositions(SheetId sheet, std::span<Vec3> out) const;
+  Status copyTriangles(SheetId sheet, std::span<std::array<uint32_t, 3>> out) const;
+  size_t triangleCount(SheetId sheet) const;
+
+  SheetMeasures measure(SheetId sheet) const;
+  // Fold probe (DESIGN 3.3): angle in degrees between the area-weighted mean normals of the
+  // triangles whose rest centroids lie on either side of the line (x0,z0)-(x1,z1).
+  double foldAngleDeg(SheetId sheet, std::array<float, 4> lineXZ) const;
+  // Pairs of non-adjacent triangles of the sheet that intersect (should stay 0).
+  int64_t selfIntersections(SheetId sheet) const;
+  // FNV-1a over the bits of every position, all sheets in order: equal hashes, equal states.
+  uint64_t stateHash() const;
+
+  WorldState& state() { return *state_; }  // internal: systems, tests and benchmarks
+  const WorldState& state() const { return *state_; }
+
+ private:
+  std::unique_ptr<WorldState> state_;
+};
+
+}  // namespace crease

@@ -1,0 +1,443 @@
+#include "crease/world.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <thread>
+
+#include "engine/src/sheet_topology.hpp"
+#include "engine/src/world_state.hpp"
+#include "systems/bending_kernel.hpp"
+#include "systems/bending_system.hpp"
+#include "systems/box_collision_system.hpp"
+#include "systems/diagnostics.hpp"
+#include "systems/intersection_check.hpp"
+#include "systems/kinematics_system.hpp"
+#include "systems/predict_system.hpp"
+#include "systems/stretch_system.hpp"
+#include "systems/tether_system.hpp"
+#include "systems/update_system.hpp"
+
+namespace crease {
+namespace {
+
+Status invalid(std::string m) { return Status::error(StatusCode::kInvalidArgument, std::move(m)); }
+bool finite(Vec3 v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+Vec3f toF(Vec3 v) { return {v.x, v.y, v.z}; }
+Vec3 toV(const Vec3f& v) { return {v.x(), v.y(), v.z()}; }
+
+Status checkMaterial(const Material& m) {
+  auto positive = [](float v) { return std::isfinite(v) && v > 0; };
+  auto nonNegative = [](float v) { return std::isfinite(v) && v >= 0; };
+  if (!positive(m.density)) return invalid("material density must be positive and finite (kg/m^2)");
+  if (!nonNegative(m.bendingStiffness)) return invalid("material bending_stiffness must be non-negative and finite (N m)");
+  if (!nonNegative(m.stretchCompliance)) return invalid("material stretch_compliance must be non-negative and finite (m/N)");
+  if (!positive(m.yieldCurvature)) return invalid("material yield_curvature must be positive and finite (1/m)");
+  if (!nonNegative(m.weakening)) return invalid("material weakening must be non-negative and finite");
+  if (!nonNegative(m.friction)) return invalid("material friction must be non-negative and finite");
+  if (!positive(m.thickness)) return invalid("material thickness must be positive and finite (m)");
+  if (!nonNegative(m.collisionThickness)) return invalid("material collision_thickness must be non-negative and finite (m)");
+  return Status::success();
+}
+
+Status checkKeys(const std::vector<Keyframe>& keys, const char* what) {
+  for (size_t k = 0; k < keys.size(); ++k) {
+    if (!std::isfinite(keys[k].time) || keys[k].time < 0 || !finite(keys[k].offset))
+      return invalid(std::string(what) + " key " + std::to_string(k) + " must have a finite time >= 0 and a finite offset");
+    if (k > 0 && keys[k].time < keys[k - 1].time)
+      return invalid(std::string(what) + " key " + std::to_string(k) + " comes before the key preceding it");
+  }
+  return Status::success();
+}
+
+std::vector<KeyframeF> toKeys(const std::vector<Keyframe>& keys) {
+  std::vector<KeyframeF> out;
+  for (const Keyframe& k : keys) out.push_back({k.time, toF(k.offset)});
+  return out;
+}
+
+template <class Store>
+void permute(std::vector<Store>& field, const std::vector<uint32_t>& order) {
+  std::vector<Store> sorted(field.size());
+  for (size_t k = 0; k < order.size(); ++k) sorted[k] = field[order[k]];
+  field.swap(sorted);
+}
+
+SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
+
+SweepRanges toRanges(const Colouring& c) { return {c.colourStart, c.colours, c.hasOverflow}; }
+
+}  // namespace
+
+World::World() : state_(std::make_unique<WorldState>()) {}
+World::~World() = default;
+
+Status World::setGravity(Vec3 g) {
+  if (!finite(g)) return invalid("gravity must be finite (m/s^2)");
+  state_->gravity = toF(g);
+  return Status::success();
+}
+
+Status World::setSolver(const SolverSettings& s) {
+  if (s.substeps < 1) return invalid("solver substeps must be at least 1");
+  if (s.iterations < 1) return invalid("solver iterations must be at least 1");
+  if (!std::isfinite(s.damping) || s.damping < 0) return invalid("solver damping must be non-negative and finite (1/s)");
+  if (s.method != SolverMethod::kColoredGaussSeidel && s.method != SolverMethod::kSerialGaussSeidel)
+    return invalid("unknown solver method");
+  if (s.method != state_->solver.method) state_->needsBake = true;
+  state_->solver = s;
+  return Status::success();
+}
+
+Status World::setThreads(int threads) {
+  if (threads < 0) return invalid("threads must be at least 1 (or 0 for every hardware thread)");
+  const int n = threads == 0 ? int(std::max(1u, std::thread::hardware_concurrency())) : threads;
+  state_->threads = n;
+  state_->arena = n > 1 ? std::make_unique<tbb::task_arena>(n) : nullptr;
+  return Status::success();
+}
+
+Status World::setMaxParticles(size_t limit) {
+  if (limit == 0) return invalid("the particle limit must be at least 1");
+  state_->maxParticles = limit;
+  return Status::success();
+}
+
+Status World::addSheet(const SheetDesc& desc, SheetId* id) {
+  WorldState& w = *state_;
+  if (Status s = checkMaterial(desc.material); !s.ok()) return s;
+  if (desc.systems & ~uint32_t(kSystemStretch | kSystemBend | kSystemBoxCollision)) return invalid("unknown system flag");
+  if (desc.positions.size() > w.maxParticles - std::min(w.maxParticles, w.particles.size()))
+    return invalid("the sheet's " + std::to_string(desc.positions.size()) + " particles exceed the particle limit of " +
+                   std::to_string(w.maxParticles));
+  SheetTopology topo;
+  if (Status s = buildSheetTopology(desc.positions, desc.triangles, &topo); !s.ok()) return s;
+
+  SheetRecord sheet;
+  sheet.particleBegin = uint32_t(w.particles.size());
+  sheet.particleCount = uint32_t(desc.positions.size());
+  sheet.triangles = desc.triangles;
+  sheet.material = desc.material;
+  sheet.systems = desc.systems;
+  const uint32_t base = sheet.particleBegin;
+
+  ParticleStore& ps = w.particles;
+  ps.resize(base + desc.positions.size());
+  w.pinned.resize(ps.size(), 0);
+  for (size_t i = 0; i < desc.positions.size(); ++i) {
+    const Vec3f x = toF(desc.positions[i]);
+    ps.position[base + i] = ps.predicted[base + i] = ps.rest[base + i] = x;
+    ps.velocity[base + i] = Vec3f::Zero();
+    ps.inverseMass[base + i] = float(1.0 / (double(desc.material.density) * topo.vertexArea[i]));
+  }
+
+  double lengthSum = 0;
+  for (const auto& e : topo.edges) lengthSum += (toF(desc.positions[e[0]]) - toF(desc.positions[e[1]])).norm();
+  sheet.meanEdgeLength = float(lengthSum / double(topo.edges.size()));
+  if (sheet.material.collisionThickness == 0)
+    sheet.material.collisionThickness = std::max(0.25f * sheet.meanEdgeLength, sheet.material.thickness);
+
+  if (desc.systems & kSystemStretch) {
+    w.edges.reserve(w.edges.size() + topo.edges.size());
+    for (size_t e = 0; e < topo.edges.size(); ++e) {
+      const auto [a, b] = topo.edges[e];
+      const double length = (toF(desc.positions[a]) - toF(desc.positions[b])).cast<double>().norm();
+      w.edges.particles.push_back({base + a, base + b});
+      w.edges.restLength.push_back(float(length));
+      // Per-unit-sheet compliance alpha_s: energy density k_s/2 eps^2 with k_s = 1/alpha_s
+      // over the edge's area share A_e gives alpha_e = alpha_s L^2 / A_e (resolution independent).
+      w.edges.compliance.push_back(float(double(desc.material.stretchCompliance) * length * length / topo.edgeArea[e]));
+      w.edges.lambda.push_back(0.0f);
+    }
+  }
+  if ((desc.systems & kSystemBend) && desc.material.bendingStiffness > 0) {
+    w.stencils.reserve(w.stencils.size() + topo.stencils.size());
+    auto restD = [&](uint32_t i) { return toF(desc.positions[i]).cast<double>().eval(); };
+    for (const auto& st : topo.stencils) {
+      const BendingRest<double> r = bendingRest<double>(restD(st[0]), restD(st[1]), restD(st[2]), restD(st[3]));
+      w.stencils.particles.push_back({base + st[0], base + st[1], base + st[2], base + st[3]});
+      w.stencils.K.push_back({float(r.K[0]), float(r.K[1]), float(r.K[2]), float(r.K[3])});
+      w.stencils.areaSum.push_back(float(r.areaSum));
+      w.stencils.restHingeLength.push_back(float(r.hingeLength));
+      // alpha_b = (A0 + A1) / (3 k_b) with k_b = B / 3 (DESIGN 1.3 calibration).
+      w.stencils.compliance.push_back(float(r.areaSum / double(desc.material.bendingStiffness)));
+      w.stencils.lambda.push_back(Vec3f::Zero());
+    }
+  }
+  w.sheets.push_back(std::move(sheet));
+  w.needsBake = true;
+  if (id) *id = SheetId{uint32_t(w.sheets.size() - 1), 0};
+  return Status::success();
+}
+
+static const SheetRecord* findSheet(const WorldState& w, SheetId id) {
+  return id.index < w.sheets.size() && id.generation == 0 ? &w.sheets[id.index] : nullptr;
+}
+
+Status World::pin(SheetId id, std::span<const uint32_t> particles) {
+  WorldState& w = *state_;
+  const SheetRecord* sheet = findSheet(w, id);
+  if (!sheet) return Status::error(StatusCode::kStaleId, "no such sheet");
+  for (uint32_t i : particles)
+    if (i >= sheet->particleCount)
+      return invalid("pin particle " + std::to_string(i) + " is out of range (the sheet has " +
+                     std::to_string(sheet->particleCount) + ")");
+  for (uint32_t local : particles) {
+    const uint32_t i = sheet->particleBegin + local;
+    w.particles.inverseMass[i] = 0.0f;
+    w.particles.velocity[i] = Vec3f::Zero();
+    w.pinned[i] = 1;
+    for (HandleState& h : w.handles)
+      for (size_t k = 0; k < h.particles.size(); ++k)
+        if (h.particles[k] == i) h.releasedInverseMass[k] = 0.0f;
+  }
+  w.needsBake = true;
+  return Status::success();
+}
+
+Status World::addBox(const BoxDesc& desc, BoxId* id) {
+  WorldState& w = *state_;
+  if (!finite(desc.min) || !finite(desc.max)) return invalid("box min and max must be finite (m)");
+  if (desc.min.x > desc.max.x || desc.min.y > desc.max.y || desc.min.z > desc.max.z)
+    return invalid("box min exceeds its max");
+  if (!std::isfinite(desc.friction) || desc.friction < 0) return invalid("box friction must be non-negative and finite");
+  if (Status s = checkKeys(desc.keys, "box"); !s.ok()) return s;
+  BoxRecord rec{toF(desc.min), toF(desc.max), toKeys(desc.keys)};
+  const Vec3f offset = evaluateKeys(rec.keys, w.time);
+  w.boxes.push_back({rec.restMin + offset, rec.restMax + offset, Vec3f::Zero(), desc.friction});
+  w.boxRecords.push_back(std::move(rec));
+  if (id) *id = BoxId{uint32_t(w.boxes.size() - 1), 0};
+  return Status::success();
+}
+
+Status World::addHandle(const HandleDesc& desc, HandleId* id) {
+  WorldState& w = *state_;
+  const SheetRecord* sheet = findSheet(w, desc.sheet);
+  if (!sheet) return Status::error(StatusCode::kStaleId, "no such sheet");
+  if (desc.particles.empty()) return invalid("a handle needs at least one particle");
+  if (std::isnan(desc.release) || desc.release < 0) return invalid("handle release must be a time >= 0 (s)");
+  if (Status s = checkKeys(desc.keys, "handle"); !s.ok()) return s;
+  HandleState h;
+  for (uint32_t local : desc.particles) {
+    if (local >= sheet->particleCount)
+      return invalid("handle particle " + std::to_string(local) + " is out of range (the sheet has " +
+                     std::to_string(sheet->particleCount) + ")");
+    const uint32_t i = sheet->particleBegin + local;
+    for (const HandleState& other : w.handles)
+      if (other.driving && std::find(other.particles.begin(), other.particles.end(), i) != other.particles.end())
+        return invalid("handle particle " + std::to_string(local) + " is already driven by another handle");
+    if (std::find(h.particles.begin(), h.particles.end(), i) != h.particles.end())
+      return invalid("handle particle " + std::to_string(local) + " is listed twice");
+    h.particles.push_back(i);
+  }
+  h.keys = toKeys(desc.keys);
+  h.release = desc.release;
+  for (uint32_t i : h.particles) {
+    h.releasedInverseMass.push_back(w.particles.inverseMass[i]);
+    w.particles.inverseMass[i] = 0.0f;  // kinematic while driven
+  }
+  w.handles.push_back(std::move(h));
+  if (id) *id = HandleId{uint32_t(w.handles.size() - 1), 0};
+  return Status::success();
+}
+
+// Colours the constraint graph and permutes the stores so every colour is one range.
+static void bake(WorldState& w) {
+  std::vector<uint8_t> written(w.particles.size());
+  for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
+  if (w.solver.method == SolverMethod::kColoredGaussSeidel) {
+    const Colouring ce = colourConstraints(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written);
+    permute(w.edges.particles, ce.order);
+    permute(w.edges.restLength, ce.order);
+    permute(w.edges.compliance, ce.order);
+    permute(w.edges.lambda, ce.order);
+    w.stretchSweep = toRanges(ce);
+    const Colouring cs = colourConstraints(std::span<const std::array<uint32_t, 4>>(w.stencils.particles), written);
+    permute(w.stencils.particles, cs.order);
+    permute(w.stencils.K, cs.order);
+    permute(w.stencils.areaSum, cs.order);
+    permute(w.stencils.restHingeLength, cs.order);
+    permute(w.stencils.compliance, cs.order);
+    permute(w.stencils.lambda, cs.order);
+    w.bendSweep = toRanges(cs);
+  } else {
+    w.stretchSweep = serialRanges(w.edges.size());
+    w.bendSweep = serialRanges(w.stencils.size());
+  }
+  // Tethers for sheets whose stretch is on and inextensible; only permanent pins anchor them.
+  std::vector<std::pair<uint32_t, uint32_t>> tethered;
+  for (const SheetRecord& s : w.sheets)
+    if ((s.systems & kSystemStretch) && s.material.stretchCompliance == 0)
+      tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount});
+  buildTethers(w.particles, w.pinned, tethered, WorldState::kTethersPerParticle, w.tethers);
+  const int slots = int(w.tethers.slotStart.size()) - 1;
+  w.tetherSweep = {w.tethers.slotStart, slots, false};
+  w.needsBake = false;
+}
+
+// Runs solve(begin, end) over every range of a sweep in order; a colour large enough is
+// split across the arena's threads (its constraints share no written particle).
+template <class F>
+static void sweep(const WorldState& w, const SweepRanges& r, F&& solve) {
+  for (size_t k = 0; k + 1 < r.start.size(); ++k) {
+    const size_t begin = r.start[k], end = r.start[k + 1];
+    const bool serial = int(k) >= r.colours;  // the overflow set
+    if (serial || w.threads == 1 || end - begin < WorldState::kParallelThreshold) {
+      solve(begin, end);
+      continue;
+    }
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(begin, end, WorldState::kBlockSize),
+        [&](const tbb::blocked_range<size_t>& b) { solve(b.begin(), b.end()); }, tbb::simple_partitioner());
+  }
+}
+
+// Per-particle work, split in fixed blocks when the world is large enough.
+template <class F>
+static void forParticles(const WorldState& w, F&& body) {
+  const size_t n = w.particles.size();
+  if (w.threads == 1 || n < WorldState::kParallelThreshold) return body(size_t(0), n);
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(0, n, WorldState::kBlockSize),
+      [&](const tbb::blocked_range<size_t>& b) { body(b.begin(), b.end()); }, tbb::simple_partitioner());
+}
+
+// One substep of DESIGN 1.1.
+static void substep(WorldState& w, float h) {
+  const double tEnd = w.time + h;
+  const float invH2 = 1.0f / (h * h);
+  ParticleStore& ps = w.particles;
+
+  // 1. Kinematics.
+  for (size_t b = 0; b < w.boxes.size(); ++b) {
+    const Vec3f offset = evaluateKeys(w.boxRecords[b].keys, tEnd);
+    const Vec3f newMin = w.boxRecords[b].restMin + offset;
+    w.boxes[b].displacement = newMin - w.boxes[b].min;
+    w.boxes[b].min = newMin;
+    w.boxes[b].max = w.boxRecords[b].restMax + offset;
+  }
+  if (!w.handles.empty()) driveHandles(ps, w.handles, tEnd);
+
+  // 2. Predict.
+  forParticles(w, [&](size_t b, size_t e) { predictParticles(ps, b, e, w.gravity, h); });
+
+  // 3. Collide.
+  w.contacts.clear();
+  if (!w.boxes.empty())
+    for (const SheetRecord& s : w.sheets)
+      if (s.systems & kSystemBoxCollision)
+        findBoxContacts(ps, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
+                        s.material.collisionThickness, 0.5f * s.material.thickness, w.contacts);
+
+  // 4. Solve: stretch colours, bend colours, contacts; multipliers start at zero.
+  std::fill(w.edges.lambda.begin(), w.edges.lambda.end(), 0.0f);
+  std::fill(w.stencils.lambda.begin(), w.stencils.lambda.end(), Vec3f::Zero());
+  for (int it = 0; it < w.solver.iterations; ++it) {
+    sweep(w, w.tetherSweep, [&](size_t b, size_t e) { solveTethers(w.tethers, ps, b, e); });
+    sweep(w, w.stretchSweep, [&](size_t b, size_t e) { solveStretch(w.edges, ps, b, e, invH2); });
+    sweep(w, w.bendSweep, [&](size_t b, size_t e) { solveBending(w.stencils, ps, b, e, invH2); });
+    if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
+  }
+
+  // 5. Update velocities and positions.
+  forParticles(w, [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });
+  w.time = tEnd;
+}
+
+Status World::step(float dt) {
+  WorldState& w = *state_;
+  if (!std::isfinite(dt) || dt <= 0) return invalid("step dt must be positive and finite (s)");
+  if (w.needsBake) bake(w);
+  const float h = dt / float(w.solver.substeps);
+  auto run = [&] {
+    for (int s = 0; s < w.solver.substeps; ++s) substep(w, h);
+  };
+  if (w.arena)
+    w.arena->execute(run);
+  else
+    run();
+  const ParticleStore& ps = w.particles;
+  for (size_t i = 0; i < ps.size(); ++i)
+    if (!ps.position[i].allFinite()) {
+      for (size_t s = 0; s < w.sheets.size(); ++s)
+        if (i >= w.sheets[s].particleBegin && i < w.sheets[s].particleBegin + w.sheets[s].particleCount)
+          return Status::error(StatusCode::kNonFinite, "particle " + std::to_string(i - w.sheets[s].particleBegin) +
+                                                           " of sheet " + std::to_string(s) + " became non-finite");
+      return Status::error(StatusCode::kNonFinite, "particle " + std::to_string(i) + " became non-finite");
+    }
+  return Status::success();
+}
+
+double World::time() const { return state_->time; }
+
+WorldInfo World::info() const {
+  WorldState& w = *state_;
+  if (w.needsBake) bake(w);  // colour counts are part of the world's description
+  WorldInfo i;
+  i.particles = w.particles.size();
+  i.edges = w.edges.size();
+  i.stencils = w.stencils.size();
+  i.stretchColours = w.stretchSweep.colours;
+  i.bendColours = w.bendSweep.colours;
+  i.threads = w.threads;
+  return i;
+}
+
+size_t World::particleCount(SheetId id) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  return s ? s->particleCount : 0;
+}
+
+size_t World::triangleCount(SheetId id) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  return s ? s->triangles.size() : 0;
+}
+
+static Status copyField(const WorldState& w, SheetId id, const std::vector<Vec3f>& field, std::span<Vec3> out) {
+  const SheetRecord* s = findSheet(w, id);
+  if (!s) return Status::error(StatusCode::kStaleId, "no such sheet");
+  if (out.size() < s->particleCount) return invalid("output buffer is smaller than the sheet's particle count");
+  for (uint32_t i = 0; i < s->particleCount; ++i) out[i] = toV(field[s->particleBegin + i]);
+  return Status::success();
+}
+
+Status World::copyPositions(SheetId id, std::span<Vec3> out) const {
+  return copyField(*state_, id, state_->particles.position, out);
+}
+Status World::copyRestPositions(SheetId id, std::span<Vec3> out) const {
+  return copyField(*state_, id, state_->particles.rest, out);
+}
+
+Status World::copyTriangles(SheetId id, std::span<std::array<uint32_t, 3>> out) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  if (!s) return Status::error(StatusCode::kStaleId, "no such sheet");
+  if (out.size() < s->triangles.size()) return invalid("output buffer is smaller than the sheet's triangle count");
+  std::copy(s->triangles.begin(), s->triangles.end(), out.begin());
+  return Status::success();
+}
+
+SheetMeasures World::measure(SheetId id) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  return s ? measureSheet(*state_, *s) : SheetMeasures{};
+}
+
+double World::foldAngleDeg(SheetId id, std::array<float, 4> line) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  return s ? probeFoldAngleDeg(state_->particles, *s, line) : std::nan("");
+}
+
+int64_t World::selfIntersections(SheetId id) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  if (!s) return 0;
+  const auto positions = std::span<const Vec3f>(state_->particles.position).subspan(s->particleBegin, s->particleCount);
+  return countSelfIntersections(positions, s->triangles);
+}
+
+uint64_t World::stateHash() const { return hashPositions(state_->particles); }
+
+}  // namespace crease

@@ -1,0 +1,74 @@
+#pragma once
+// Internal state of a World: the component stores and the cold per-entity records.
+// Systems, tests and benchmarks reach it through World::state(); hosts never do.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <tbb/task_arena.h>
+
+#include "crease/world.hpp"
+#include "ecs/edge_store.hpp"
+#include "ecs/particle_store.hpp"
+#include "ecs/stencil_store.hpp"
+#include "ecs/tether_store.hpp"
+#include "systems/box_collision_system.hpp"
+#include "systems/colouring_system.hpp"
+#include "systems/kinematics_system.hpp"
+
+namespace crease {
+
+struct SheetRecord {
+  uint32_t particleBegin = 0, particleCount = 0;
+  std::vector<std::array<uint32_t, 3>> triangles;  // local indices, as given
+  Material material;
+  uint32_t systems = 0;
+  float meanEdgeLength = 0;  // m, of the rest mesh
+};
+
+struct BoxRecord {
+  Vec3f restMin, restMax;  // m
+  std::vector<KeyframeF> keys;
+};
+
+// A sweep's constraint ranges: colours in order, the serial overflow set last.
+struct SweepRanges {
+  std::vector<uint32_t> start;  // range r is [start[r], start[r+1])
+  int colours = 0;
+  bool hasOverflow = false;
+};
+
+class WorldState {
+ public:
+  ParticleStore particles;
+  EdgeStore edges;
+  StencilStore stencils;
+  TetherStore tethers;          // long-range attachments, rebuilt by the bake
+  std::vector<uint8_t> pinned;  // 1 = never written by the solver (takes no colour slot)
+
+  std::vector<SheetRecord> sheets;
+  std::vector<BoxRecord> boxRecords;
+  std::vector<BoxState> boxes;      // current box state, index-aligned with boxRecords
+  std::vector<HandleState> handles;
+  std::vector<BoxContact> contacts; // rebuilt every substep
+
+  Vec3f gravity{0.0f, -9.81f, 0.0f};
+  SolverSettings solver;
+  int threads = 1;
+  size_t maxParticles = 4'000'000;
+  double time = 0.0;
+
+  // Set by anything that changes topology or pins; the next step recolours.
+  bool needsBake = true;
+  SweepRanges stretchSweep, tetherSweep, bendSweep;
+  std::unique_ptr<tbb::task_arena> arena;
+
+  // Sweeps below this many constraints run inline on the calling thread.
+  static constexpr size_t kParallelThreshold = 2048;
+  static constexpr size_t kBlockSize = 512;
+  // Long-range attachments per free particle of an inextensible pinned sheet.
+  static constexpr int kTethersPerParticle = 2;
+};
+
+}  // namespace crease

@@ -1,0 +1,91 @@
+#pragma once
+// Bergou's isometric (quadratic) bending model (Bergou et al. 2006, "A quadratic
+// bending model for inextensible surfaces"), used as a linear vector constraint
+// (DESIGN 1.3; Bender, Koschier, Charrier, Weber 2014 for the strain-energy view).
+// Vertex order is the StencilStore sketch: hinge (x0, x1), opposite x2 and x3.
+//
+//   e0 = x1 - x0, e1 = x2 - x0, e2 = x3 - x0, e3 = x2 - x1, e4 = x3 - x1 (rest mesh)
+//   K = (c03 + c04, c01 + c02, -c01 - c03, -c02 - c04),  c0j = cot angle(e0, ej)
+//   v(x) = sum_i K_i x_i,   E(x) = 3 / (2 (A0 + A1)) |v|^2
+//   Constraint C(x) = v(x) - r, compliance alpha = (A0 + A1) / B  (k_b = B / 3)
+//   XPBD: dlambda = -(C + alpha~ lambda) / (sum_i w_i K_i^2 + alpha~),  x_i += w_i K_i dlambda
+// All functions are pure: they see positions and weights, never storage.
+#include <array>
+#include <cmath>
+
+#include "ecs/vec.hpp"
+
+namespace crease {
+
+template <class T>
+struct BendingRest {
+  std::array<T, 4> K{};  // cotangent weights
+  T areaSum = 0;         // A0 + A1, m^2
+  T hingeLength = 0;     // |e0|, m
+};
+
+template <class T>
+inline T cotangent(const Vec3T<T>& a, const Vec3T<T>& b) {
+  // cot of the angle between a and b = (a . b) / |a x b|
+  return a.dot(b) / a.cross(b).norm();
+}
+
+// Rest quantities of a stencil from its rest positions.
+template <class T>
+inline BendingRest<T> bendingRest(const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x2, const Vec3T<T>& x3) {
+  const Vec3T<T> e0 = x1 - x0, e1 = x2 - x0, e2 = x3 - x0, e3 = x2 - x1, e4 = x3 - x1;
+  const T c01 = cotangent<T>(e0, e1), c02 = cotangent<T>(e0, e2);
+  const T c03 = cotangent<T>(-e0, e3), c04 = cotangent<T>(-e0, e4);
+  BendingRest<T> r;
+  r.K = {c03 + c04, c01 + c02, -c01 - c03, -c02 - c04};
+  r.areaSum = T(0.5) * (e0.cross(e1).norm() + e0.cross(e2).norm());
+  r.hingeLength = e0.norm();
+  return r;
+}
+
+// v(x) = sum_i K_i x_i (zero on a flat or rigidly moved flat stencil).
+template <class T>
+inline Vec3T<T> bendingVector(const std::array<T, 4>& K, const Vec3T<T>& x0, const Vec3T<T>& x1,
+                              const Vec3T<T>& x2, const Vec3T<T>& x3) {
+  return K[0] * x0 + K[1] * x1 + K[2] * x2 + K[3] * x3;
+}
+
+// Bergou's energy E(x) = 3 / (2 (A0 + A1)) |v|^2 (multiply by k_b = B/3 for joules).
+template <class T>
+inline T bendingEnergy(const BendingRest<T>& rest, const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x2,
+                       const Vec3T<T>& x3) {
+  return T(3) / (T(2) * rest.areaSum) * bendingVector<T>(rest.K, x0, x1, x2, x3).squaredNorm();
+}
+
+// Signed dihedral angle of the stencil (0 flat, +-pi folded flat), robust at 0 and pi.
+// n0 is the normal of triangle (x0, x1, x2), n1 of (x1, x0, x3); both agree on a flat stencil.
+template <class T>
+inline T dihedralAngle(const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x2, const Vec3T<T>& x3) {
+  const Vec3T<T> e0 = x1 - x0;
+  const Vec3T<T> n0 = e0.cross(x2 - x0);
+  const Vec3T<T> n1 = (x3 - x0).cross(e0);
+  const T len = e0.norm();
+  if (len <= T(0)) return T(0);
+  const Vec3T<T> t = e0 / len;
+  return std::atan2(n0.cross(n1).dot(t), n0.dot(n1));
+}
+
+// One XPBD projection of the vector constraint C = v(x) - r; positions updated in place,
+// returns the lambda increment. The gradient is constant (grad_i C = K_i I), so the
+// denominator is the same scalar for all three components.
+template <class T>
+inline Vec3T<T> projectBending(Vec3T<T>& x0, Vec3T<T>& x1, Vec3T<T>& x2, Vec3T<T>& x3, const std::array<T, 4>& K,
+                               const std::array<T, 4>& w, const Vec3T<T>& restVector, T alphaTilde,
+                               const Vec3T<T>& lambda) {
+  const T denom = w[0] * K[0] * K[0] + w[1] * K[1] * K[1] + w[2] * K[2] * K[2] + w[3] * K[3] * K[3] + alphaTilde;
+  if (denom <= T(0)) return Vec3T<T>::Zero();
+  const Vec3T<T> c = bendingVector<T>(K, x0, x1, x2, x3) - restVector;
+  const Vec3T<T> dlambda = -(c + alphaTilde * lambda) / denom;
+  x0 += (w[0] * K[0]) * dlambda;
+  x1 += (w[1] * K[1]) * dlambda;
+  x2 += (w[2] * K[2]) * dlambda;
+  x3 += (w[3] * K[3]) * dlambda;
+  return dlambda;
+}
+
+}  // namespace crease

@@ -1,0 +1,79 @@
+#include "systems/diagnostics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "engine/src/world_state.hpp"
+#include "systems/bending_kernel.hpp"
+
+namespace crease {
+
+SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
+  SheetMeasures m;
+  const ParticleStore& ps = w.particles;
+  const uint32_t begin = sheet.particleBegin, end = sheet.particleBegin + sheet.particleCount;
+  auto mine = [&](uint32_t i) { return i >= begin && i < end; };
+  for (uint32_t i = begin; i < end; ++i) {
+    if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite()) m.finite = false;
+    m.maxDrop = std::max(m.maxDrop, double(ps.rest[i].y()) - double(ps.position[i].y()));
+    const double speed2 = ps.velocity[i].cast<double>().squaredNorm();
+    m.maxSpeed = std::max(m.maxSpeed, std::sqrt(speed2));
+    if (ps.inverseMass[i] > 0) m.kineticEnergy += 0.5 * speed2 / double(ps.inverseMass[i]);
+  }
+  for (size_t e = 0; e < w.edges.size(); ++e) {
+    const auto [a, b] = w.edges.particles[e];
+    if (!mine(a)) continue;
+    const double len = (ps.position[a].cast<double>() - ps.position[b].cast<double>()).norm();
+    m.maxEdgeStrain = std::max(m.maxEdgeStrain, std::abs(len / double(w.edges.restLength[e]) - 1.0));
+  }
+  for (size_t s = 0; s < w.stencils.size(); ++s) {
+    const auto [i0, i1, i2, i3] = w.stencils.particles[s];
+    if (!mine(i0)) continue;
+    const auto& k = w.stencils.K[s];
+    const Vec3d v = bendingVector<double>({k[0], k[1], k[2], k[3]}, ps.position[i0].cast<double>(),
+                                          ps.position[i1].cast<double>(), ps.position[i2].cast<double>(),
+                                          ps.position[i3].cast<double>());
+    // k_b E = |C|^2 / (2 alpha_b) with C = v (flat rest state).
+    m.bendingEnergy += v.squaredNorm() / (2.0 * double(w.stencils.compliance[s]));
+  }
+  return m;
+}
+
+double probeFoldAngleDeg(const ParticleStore& ps, const SheetRecord& sheet, std::array<float, 4> line) {
+  const double x0 = line[0], z0 = line[1], dx = double(line[2]) - x0, dz = double(line[3]) - z0;
+  Vec3d sum[2] = {Vec3d::Zero(), Vec3d::Zero()};
+  bool seen[2] = {false, false};
+  for (const auto& t : sheet.triangles) {
+    const uint32_t a = sheet.particleBegin + t[0], b = sheet.particleBegin + t[1], c = sheet.particleBegin + t[2];
+    const Vec3d centroid = (ps.rest[a] + ps.rest[b] + ps.rest[c]).cast<double>() / 3.0;
+    const double side = dx * (centroid.z() - z0) - dz * (centroid.x() - x0);
+    if (side == 0) continue;
+    const int k = side > 0 ? 1 : 0;
+    const Vec3d pa = ps.position[a].cast<double>();
+    sum[k] += (ps.position[b].cast<double>() - pa).cross(ps.position[c].cast<double>() - pa);  // 2 A n
+    seen[k] = true;
+  }
+  if (!seen[0] || !seen[1]) return std::nan("");
+  const double denom = sum[0].norm() * sum[1].norm();
+  if (denom == 0) return std::nan("");
+  const double cosine = std::clamp(sum[0].dot(sum[1]) / denom, -1.0, 1.0);
+  return std::acos(cosine) * 180.0 / std::numbers::pi;
+}
+
+uint64_t hashPositions(const ParticleStore& ps) {
+  uint64_t h = 1469598103934665603ull;
+  for (const Vec3f& p : ps.position)
+    for (int c = 0; c < 3; ++c) {
+      uint32_t bits;
+      std::memcpy(&bits, &p[c], sizeof bits);
+      for (int k = 0; k < 4; ++k) {
+        h ^= (bits >> (8 * k)) & 0xffu;
+        h *= 1099511628211ull;
+      }
+    }
+  return h;
+}
+
+}  // namespace crease

@@ -1,0 +1,35 @@
+#pragma once
+// Long-range attachments (Kim, Chentanez, Mueller 2012, "Long range attachments - a
+// method to simulate inextensible clothing in computer games"). Gauss-Seidel carries
+// tension across a sheet one constraint at a time, so a sheet hung from a few pins
+// stretches near them (the classic PBD stretchiness). An inextensible sheet can never
+// put a particle farther from a pin than its rest distance, so each free particle is
+// tied to its nearest pins by the unilateral constraint |p - a| <= L, projected onto the
+// free particle alone (the pin has w = 0). Rest distances are straight lines on the rest
+// sheet: exact for convex flat sheets, conservative (tighter) across holes or notches.
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "ecs/particle_store.hpp"
+#include "ecs/tether_store.hpp"
+
+namespace crease {
+
+inline void solveTethers(const TetherStore& ts, ParticleStore& ps, size_t begin, size_t end) {
+  Vec3f* p = ps.predicted.data();
+  for (size_t t = begin; t < end; ++t) {
+    const Vec3f d = p[ts.particle[t]] - p[ts.anchor[t]];
+    const float len2 = d.squaredNorm(), l = ts.length[t];
+    if (len2 <= l * l) continue;
+    p[ts.particle[t]] = p[ts.anchor[t]] + d * (l / std::sqrt(len2));
+  }
+}
+
+// Ties every free particle of [begin, end) to its `perParticle` nearest pinned particles
+// of the same range (by rest distance). Pins are subsampled to at most kMaxAnchors
+// candidates so building stays O(n) for pin regions of any size.
+void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
+                  const std::vector<std::pair<uint32_t, uint32_t>>& sheetRanges, int perParticle, TetherStore& out);
+
+}  // namespace crease

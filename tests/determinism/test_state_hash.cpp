@@ -1,0 +1,48 @@
+// Determinism (DESIGN 2): the same scene gives bit-identical results on every run and
+// at any thread count.
+#include <catch2/catch.hpp>
+
+#include "test_support.hpp"
+
+using namespace crease;
+
+TEST_CASE("determinism: the same scene run twice gives the same state_hash", "[determinism]") {
+  for (const char* scene : {"hang.json", "drape.json", "cantilever.json"}) {
+    INFO(scene);
+    const Metrics a = test::runSceneFile(scene, {"duration=0.5"});
+    const Metrics b = test::runSceneFile(scene, {"duration=0.5"});
+    CHECK(a.stateHash == b.stateHash);
+  }
+}
+
+TEST_CASE("determinism: state_hash is identical at 1, 2, 3 and 8 threads", "[determinism]") {
+  // Large enough that colours are split across threads.
+  for (const char* scene : {"hang.json", "drape.json"}) {
+    INFO(scene);
+    const std::vector<std::string> big = {"duration=0.25", "sheet.grid.resolution=[96,96]"};
+    const Metrics one = test::runSceneFile(scene, big, 1);
+    for (int threads : {2, 3, 8}) {
+      const Metrics many = test::runSceneFile(scene, big, threads);
+      CHECK(many.threads == threads);
+      CHECK(many.stateHash == one.stateHash);
+    }
+  }
+}
+
+TEST_CASE("determinism: serial and coloured Gauss-Seidel settle to the same shape", "[determinism][solver]") {
+  auto settled = [](const std::string& method) {
+    const Scene scene = loadScene(test::scenePath("hang.json"), {"solver.method=" + method});
+    World world;
+    const SheetId id = buildWorld(scene, world);
+    for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
+    std::vector<Vec3> x(world.particleCount(id));
+    world.copyPositions(id, x);
+    return x;
+  };
+  const std::vector<Vec3> colored = settled("colored-gs"), serial = settled("serial-gs");
+  double worst = 0;
+  for (size_t i = 0; i < colored.size(); ++i)
+    worst = std::max({worst, double(std::abs(colored[i].x - serial[i].x)), double(std::abs(colored[i].y - serial[i].y)),
+                      double(std::abs(colored[i].z - serial[i].z))});
+  CHECK(worst < 1e-3);  // m, on a 0.2 m sheet
+}

@@ -1,0 +1,101 @@
+// Whole-scene physics: a hanging sheet settles; boxes hold paper out.
+#include <catch2/catch.hpp>
+
+#include "crease/world.hpp"
+#include "crease/grid.hpp"
+#include "test_support.hpp"
+
+using namespace crease;
+
+TEST_CASE("hang: a sheet pinned at two corners settles, inextensible and at rest", "[physics][hang]") {
+  const Metrics m = test::runSceneFile("hang.json");
+  REQUIRE(m.finite);
+  CHECK(m.iterations == 20);
+  CHECK(m.maxEdgeStrain < 1e-3);
+  CHECK(m.maxSpeed < 1e-3);                 // m/s: settled
+  CHECK(m.maxDrop == Approx(0.2).epsilon(0.02));  // hangs its own height below the pins
+}
+
+TEST_CASE("hang: without long-range attachments the sheet stretches (the failure they fix)", "[physics][hang]") {
+  // A small compliance switches the tethers off; the stretch is then orders of magnitude larger.
+  const Metrics tethered = test::runSceneFile("hang.json", {"duration=1"});
+  const Metrics plain = test::runSceneFile("hang.json", {"duration=1", "sheet.material.stretch_compliance=1e-12"});
+  REQUIRE(plain.finite);
+  CHECK(plain.maxEdgeStrain > 10 * tethered.maxEdgeStrain);
+}
+
+namespace {
+
+struct DropOnBox {
+  World world;
+  SheetId sheet;
+  Vec3 boxMin{-0.2f, -0.1f, -0.2f}, boxMax{0.2f, 0.0f, 0.2f};
+
+  explicit DropOnBox(float friction = 0.5f, GridPattern pattern = GridPattern::kRegular) {
+    GridDesc g;
+    g.sizeX = g.sizeZ = 0.1f;
+    g.resolutionX = g.resolutionZ = 11;
+    g.pattern = pattern;
+    g.origin = {-0.05f, 0.05f, -0.05f};
+    GridMesh mesh;
+    REQUIRE(makeGrid(g, &mesh).ok());
+    SheetDesc s;
+    s.positions = mesh.positions;
+    s.triangles = mesh.triangles;
+    s.systems = kSystemStretch | kSystemBend | kSystemBoxCollision;
+    REQUIRE(world.addSheet(s, &sheet).ok());
+    BoxDesc b;
+    b.min = boxMin, b.max = boxMax, b.friction = friction;
+    REQUIRE(world.addBox(b, nullptr).ok());
+    SolverSettings solver;
+    solver.iterations = 10;
+    solver.damping = 1.0f;
+    REQUIRE(world.setSolver(solver).ok());
+  }
+  bool anyInside() const {
+    std::vector<Vec3> x(world.particleCount(sheet));
+    world.copyPositions(sheet, x);
+    for (const Vec3& p : x)
+      if (p.x > boxMin.x && p.x < boxMax.x && p.y > boxMin.y && p.y < boxMax.y && p.z > boxMin.z && p.z < boxMax.z)
+        return true;
+    return false;
+  }
+};
+
+}  // namespace
+
+TEST_CASE("box: a sheet dropped on a box never ends a step inside it and comes to rest on its top face",
+          "[physics][box]") {
+  DropOnBox scene;
+  for (int k = 0; k < 120; ++k) {
+    REQUIRE(scene.world.step(1.0f / 60.0f).ok());
+    REQUIRE_FALSE(scene.anyInside());
+  }
+  std::vector<Vec3> x(scene.world.particleCount(scene.sheet));
+  scene.world.copyPositions(scene.sheet, x);
+  for (const Vec3& p : x) CHECK(p.y == Approx(0.5e-4).margin(1e-5));  // top face + half the thickness
+  CHECK(scene.world.measure(scene.sheet).maxSpeed < 1e-3);
+}
+
+TEST_CASE("box: a sheet falling onto a kinematic box lid moving up is pushed, never passed", "[physics][box]") {
+  World world;
+  GridDesc g;
+  g.sizeX = g.sizeZ = 0.1f, g.resolutionX = g.resolutionZ = 6, g.origin = {-0.05f, 0.1f, -0.05f};
+  GridMesh mesh;
+  REQUIRE(makeGrid(g, &mesh).ok());
+  SheetDesc s;
+  s.positions = mesh.positions;
+  s.triangles = mesh.triangles;
+  s.systems = kSystemStretch | kSystemBend | kSystemBoxCollision;
+  SheetId id;
+  REQUIRE(world.addSheet(s, &id).ok());
+  // A 1 cm thick box sweeping upward 30 cm in one 1/60 s step.
+  BoxDesc b;
+  b.min = {-0.2f, -0.01f, -0.2f}, b.max = {0.2f, 0.0f, 0.2f};
+  b.keys = {{0.0f, {0, 0, 0}}, {1.0f / 60.0f, {0, 0.3f, 0}}};
+  REQUIRE(world.addBox(b, nullptr).ok());
+  REQUIRE(world.step(1.0f / 60.0f).ok());
+  std::vector<Vec3> x(mesh.positions.size());
+  world.copyPositions(id, x);
+  for (const Vec3& p : x) CHECK(p.y >= 0.3f);  // carried on the box's top face, not left below it
+}

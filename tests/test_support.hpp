@@ -1,0 +1,60 @@
+#pragma once
+// Helpers shared by the tests: scene files of the tree, temporary files, running the CLI.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "tools/scene.hpp"
+#include "tools/scene_runner.hpp"
+
+namespace crease::test {
+
+inline std::filesystem::path sourceDir() { return CREASE_SOURCE_DIR; }
+inline std::filesystem::path scenePath(const std::string& name) { return sourceDir() / "tools" / "scenes" / name; }
+
+// A fresh temporary directory per call, removed by the destructor.
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    static int counter = 0;
+    path = std::filesystem::temp_directory_path() /
+           ("crease_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  std::filesystem::path write(const std::string& name, const std::string& text) const {
+    const auto file = path / name;
+    std::ofstream(file, std::ios::binary) << text;
+    return file;
+  }
+};
+
+// Runs the crease binary; returns its exit code, with stderr captured into *err.
+inline int runCli(const std::string& args, std::string* err = nullptr) {
+  TempDir tmp;
+  const auto errFile = tmp.path / "stderr.txt";
+  const std::string cmd = std::string(CREASE_BIN) + " " + args + " >/dev/null 2>" + errFile.string();
+  const int status = std::system(cmd.c_str());
+  if (err) {
+    std::ifstream in(errFile);
+    err->assign(std::istreambuf_iterator<char>(in), {});
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+inline Metrics runSceneFile(const std::string& name, const std::vector<std::string>& overrides = {}, int threads = 1) {
+  const Scene scene = loadScene(scenePath(name), overrides);
+  RunOptions options;
+  options.threads = threads;
+  return runScene(scene, options);
+}
+
+}  // namespace crease::test

@@ -1,0 +1,138 @@
+// Bad input gets a clear error naming the file and the field or element, and exit 2.
+#include <catch2/catch.hpp>
+#include <filesystem>
+
+#include "test_support.hpp"
+
+using namespace crease;
+using Catch::Matchers::Contains;
+
+namespace {
+
+const char* kGood = R"({"sheet": {"grid": {"size": [0.1, 0.1], "resolution": [5, 5]}}})";
+
+// The SceneError message for a scene text (with extra files beside it), or "" if accepted.
+std::string errorOf(const std::string& text, const std::vector<std::pair<std::string, std::string>>& files = {},
+                    const std::vector<std::string>& overrides = {}, size_t maxParticles = kDefaultMaxParticles) {
+  test::TempDir dir;
+  for (const auto& [name, body] : files) dir.write(name, body);
+  const auto file = dir.write("scene.json", text);
+  try {
+    const Scene scene = loadScene(file, overrides, maxParticles);
+    World world;
+    buildWorld(scene, world);
+  } catch (const SceneError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string meshScene(const std::string& obj) {
+  return errorOf(R"({"sheet": {"mesh": "sheet.obj"}})", {{"sheet.obj", obj}});
+}
+
+const char* kSquare = "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\n";
+
+}  // namespace
+
+TEST_CASE("bad input: a good scene is accepted", "[unit][input]") { CHECK(errorOf(kGood) == ""); }
+
+TEST_CASE("bad input: files that are missing, empty or not JSON", "[unit][input]") {
+  try {
+    loadScene("/nonexistent/scene.json");
+    FAIL("accepted a missing file");
+  } catch (const SceneError& e) {
+    CHECK_THAT(e.what(), Contains("/nonexistent/scene.json") && Contains("no such scene file"));
+  }
+  CHECK_THAT(errorOf(""), Contains("scene.json") && Contains("empty"));
+  CHECK_THAT(errorOf("{\n  \"sheet\": {\n    \"grid\": ,\n  }\n}"), Contains("malformed JSON") && Contains("line 3, column 13"));
+  CHECK_THAT(errorOf("[1, 2]"), Contains("scene: must be an object"));
+}
+
+TEST_CASE("bad input: unknown fields and wrong types name the field", "[unit][input]") {
+  CHECK_THAT(errorOf(R"({"sheet": {"grid": {"size": [0.1, 0.1], "colour": 3}}})"),
+             Contains("sheet.grid.colour") && Contains("unknown field"));
+  CHECK_THAT(errorOf(R"({"sheets": {}})"), Contains("sheets: unknown field"));
+  CHECK_THAT(errorOf(R"({"duration": "long", "sheet": {"grid": {}}})"), Contains("duration: must be a number"));
+  CHECK_THAT(errorOf(R"({"sheet": {"grid": {"resolution": [5.5, 5]}}})"),
+             Contains("sheet.grid.resolution[0]: must be an integer"));
+  CHECK_THAT(errorOf(R"({"sheet": {"grid": {"size": [0.1]}}})"), Contains("sheet.grid.size: must have 2 elements"));
+  CHECK_THAT(errorOf(R"({"gravity": [0, true, 0], "sheet": {"grid": {}}})"), Contains("gravity[1]: must be a number"));
+  CHECK_THAT(errorOf(R"({"duration": 1})"), Contains("needs a sheet"));
+}
+
+TEST_CASE("bad input: numbers out of range", "[unit][input]") {
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.material.density=-1"}), Contains("sheet.material.density: must be positive"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.material.bending_stiffness=-3e-4"}),
+             Contains("sheet.material.bending_stiffness: must be non-negative"));
+  CHECK_THAT(errorOf(kGood, {}, {"solver.dt=0"}), Contains("solver.dt: must be positive"));
+  CHECK_THAT(errorOf(kGood, {}, {"solver.iterations=0"}), Contains("solver.iterations: must be between 1"));
+  CHECK_THAT(errorOf(kGood, {}, {"solver.substeps=2.5"}), Contains("solver.substeps: must be an integer"));
+  CHECK_THAT(errorOf(R"({"duration": 1e999, "sheet": {"grid": {}}})"), Contains("scene.json: malformed JSON") && Contains("1e999"));
+  CHECK_THAT(errorOf(kGood, {}, {"duration=1e39"}), Contains("duration: must be finite"));
+  CHECK_THAT(errorOf(kGood, {}, {"solver.damping=-0.1"}), Contains("solver.damping: must be non-negative"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.grid.resolution=[1,5]"}), Contains("sheet.grid.resolution[0]"));
+}
+
+TEST_CASE("bad input: pins, boxes, methods and systems", "[unit][input]") {
+  CHECK_THAT(errorOf(kGood, {}, {"pins=[{\"particles\": [0, 25]}]"}), Contains("pins[0].particles[1]") && Contains("between 0 and 24"));
+  CHECK_THAT(errorOf(kGood, {}, {"pins=[{\"corner\": \"middle\"}]"}), Contains("pins[0].corner: unknown corner"));
+  CHECK_THAT(errorOf(kGood, {}, {"pins=[{\"region\": {\"min\": [5,5,5], \"max\": [6,6,6]}}]"}),
+             Contains("pins[0].region: selects no particle"));
+  CHECK_THAT(errorOf(kGood, {}, {"boxes=[{\"min\": [0,1,0], \"max\": [1,0,1]}]"}), Contains("boxes[0]: min exceeds max"));
+  CHECK_THAT(errorOf(kGood, {}, {"solver.method=gauss"}), Contains("solver.method: unknown method 'gauss'"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.systems=[\"stretch\",\"glue\"]"}), Contains("sheet.systems[1]: unknown system 'glue'"));
+  CHECK_THAT(errorOf(kGood, {}, {"handles=[{\"corner\": \"top-left\", \"keys\": [{\"t\": 1, \"offset\": [0,0,0]}, {\"t\": 0, \"offset\": [0,0,0]}]}]"}),
+             Contains("handles[0].keys[1].t: keys must be in time order"));
+  CHECK_THAT(errorOf(kGood, {}, {"probe.fold_line=[[5,0],[5,1]]"}), Contains("probe.fold_line"));
+}
+
+TEST_CASE("bad input: a scene over the particle limit is refused before anything is allocated", "[unit][input]") {
+  // 100000 x 100000 particles would need hundreds of GB: refused from the count alone.
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.grid.resolution=[100000,100000]"}),
+             Contains("sheet.grid") && Contains("more than the limit of 4000000"));
+  CHECK_THAT(errorOf(kGood, {}, {}, 10), Contains("more than the limit of 10"));
+  std::string obj;
+  for (int i = 0; i < 20; ++i) obj += "v 0 0 0\n";
+  CHECK_THAT(errorOf(R"({"sheet": {"mesh": "sheet.obj"}})", {{"sheet.obj", obj}}, {}, 10),
+             Contains("sheet.obj") && Contains("particle limit of 10"));
+}
+
+TEST_CASE("bad input: meshes that are not clean triangle meshes", "[unit][input][mesh]") {
+  CHECK_THAT(errorOf(R"({"sheet": {"mesh": "missing.obj"}})"), Contains("missing.obj: cannot open"));
+  CHECK_THAT(meshScene(std::string(kSquare) + "f 1 2 3 4\n"), Contains("sheet.obj:5") && Contains("must be made of triangles"));
+  CHECK_THAT(meshScene(kSquare), Contains("sheet.obj: the mesh has no faces"));
+  CHECK_THAT(meshScene(""), Contains("sheet.obj: the mesh has no vertices"));
+  CHECK_THAT(meshScene(std::string(kSquare) + "f 1 2 9\n"), Contains("sheet.obj:5") && Contains("face index '9' is out of range"));
+  CHECK_THAT(meshScene(std::string(kSquare) + "f 1 3 2\nf 1 4 3\nf 2 1 3\n"), Contains("sheet.obj") && Contains("duplicates triangle 0"));
+  CHECK_THAT(meshScene(std::string(kSquare) + "v 0.5 1 0.5\nv 0.5 -1 0.5\nf 1 3 2\nf 1 5 3\nf 3 1 6\n"),
+             Contains("sheet.obj") && Contains("non-manifold"));
+  CHECK_THAT(meshScene("v 0 0 0\nv 1 0 0\nv 2 0 1e-12\nf 1 2 3\n"), Contains("sheet.obj") && Contains("triangle 0 is degenerate"));
+  CHECK_THAT(meshScene("v 0 0 0\nv 1 0 nan\nv 0 0 1\nf 1 2 3\n"), Contains("sheet.obj:2") && Contains("non-finite"));
+  CHECK_THAT(meshScene("v 0 0 0\nv 1 0 1e39\nv 0 0 1\nf 1 2 3\n"), Contains("sheet.obj:2") && Contains("non-finite"));
+  CHECK_THAT(meshScene(std::string(kSquare) + "f 1 3 2\nf 1 3 4\n"), Contains("wound inconsistently"));
+  CHECK_THAT(meshScene(std::string(kSquare) + "f 1 3 2\n"), Contains("vertex 3 is used by no triangle"));
+  CHECK(meshScene(std::string(kSquare) + "f 1 3 2\nf 1 4 3\n") == "");
+}
+
+TEST_CASE("bad input: --set needs key=value and addresses existing structure", "[unit][input]") {
+  CHECK_THAT(errorOf(kGood, {}, {"solver.iterations"}), Contains("must be key.path=value"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.grid.size.x=1"}), Contains("no such array element"));
+  CHECK(errorOf(kGood, {}, {"solver.iterations=7", "name=other"}) == "");
+}
+
+TEST_CASE("command line: bad input exits 2 with a message and writes no metrics", "[unit][input][cli]") {
+  test::TempDir dir;
+  const auto bad = dir.write("bad.json", R"({"sheet": {"grid": {"size": [0.1, -0.1]}}})");
+  std::string err;
+  CHECK(test::runCli("validate " + bad.string(), &err) == 2);
+  CHECK_THAT(err, Contains("bad.json") && Contains("sheet.grid.size[1]: must be positive"));
+  const auto out = dir.path / "out";
+  CHECK(test::runCli("run " + bad.string() + " --quiet --out " + out.string(), &err) == 2);
+  CHECK_FALSE(std::filesystem::exists(out / "metrics.json"));
+  CHECK(test::runCli("validate " + (dir.path / "nope.json").string(), &err) == 2);
+  CHECK_THAT(err, Contains("nope.json"));
+  CHECK(test::runCli("run", &err) == 2);  // no scene given
+  const auto good = dir.write("good.json", kGood);
+  CHECK(test::runCli("validate " + good.string()) == 0);
+}

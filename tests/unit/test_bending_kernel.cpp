@@ -1,0 +1,121 @@
+// Bergou's isometric bending kernel (DESIGN 1.3), checked against calculus and geometry.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <numbers>
+
+#include "systems/bending_kernel.hpp"
+
+using namespace crease;
+
+namespace {
+
+//            x2
+//           /  \     (a general, non-symmetric stencil in the x-z plane)
+//        x0 ---- x1
+//           \  /      hinge x0-x1
+//            x3
+struct Stencil {
+  Vec3d x[4];
+};
+Stencil flatStencil() {
+  return {{Vec3d(0, 0, 0), Vec3d(1.0, 0, 0.1), Vec3d(0.35, 0, 0.9), Vec3d(0.6, 0, -0.8)}};
+}
+
+// Folds the stencil isometrically: x3 turns by theta about the hinge x0-x1.
+Stencil folded(const Stencil& s, double theta) {
+  const Vec3d axis = (s.x[1] - s.x[0]).normalized();
+  const Eigen::AngleAxisd turn(theta, axis);
+  Stencil f = s;
+  f.x[3] = s.x[0] + turn * (s.x[3] - s.x[0]);
+  return f;
+}
+
+double energy(const BendingRest<double>& r, const Stencil& s) {
+  return bendingEnergy<double>(r, s.x[0], s.x[1], s.x[2], s.x[3]);
+}
+
+}  // namespace
+
+TEST_CASE("bending: energy and gradient match finite differences", "[unit][bending]") {
+  const Stencil rest = flatStencil();
+  const BendingRest<double> r = bendingRest<double>(rest.x[0], rest.x[1], rest.x[2], rest.x[3]);
+  Stencil s = folded(rest, 0.7);
+  s.x[2] += Vec3d(0.01, -0.02, 0.03);  // and a non-isometric perturbation
+  // Analytic gradient of E = 3/(2A) |v|^2 is dE/dx_i = 3/A K_i v.
+  const Vec3d v = bendingVector<double>(r.K, s.x[0], s.x[1], s.x[2], s.x[3]);
+  const double h = 1e-6;
+  for (int i = 0; i < 4; ++i)
+    for (int c = 0; c < 3; ++c) {
+      Stencil plus = s, minus = s;
+      plus.x[i][c] += h;
+      minus.x[i][c] -= h;
+      const double numeric = (energy(r, plus) - energy(r, minus)) / (2 * h);
+      const double analytic = 3.0 / r.areaSum * r.K[i] * v[c];
+      CHECK(numeric == Approx(analytic).epsilon(1e-6).margin(1e-9));
+    }
+}
+
+TEST_CASE("bending: a flat stencil has zero energy and zero gradient", "[unit][bending]") {
+  const Stencil s = flatStencil();
+  const BendingRest<double> r = bendingRest<double>(s.x[0], s.x[1], s.x[2], s.x[3]);
+  double sumK = r.K[0] + r.K[1] + r.K[2] + r.K[3];
+  CHECK(std::abs(sumK) < 1e-12);  // translation invariance of v
+  const Vec3d v = bendingVector<double>(r.K, s.x[0], s.x[1], s.x[2], s.x[3]);
+  CHECK(v.norm() < 1e-12);  // the gradient 3/A K_i v vanishes with v
+  CHECK(energy(r, s) < 1e-24);
+}
+
+TEST_CASE("bending: energy is unchanged by rigid rotation and translation", "[unit][bending]") {
+  const Stencil rest = flatStencil();
+  const BendingRest<double> r = bendingRest<double>(rest.x[0], rest.x[1], rest.x[2], rest.x[3]);
+  const Stencil s = folded(rest, 1.1);
+  const double e0 = energy(r, s);
+  REQUIRE(e0 > 0);
+  const Eigen::Matrix3d rot = (Eigen::AngleAxisd(0.9, Vec3d(1, 2, 3).normalized())).toRotationMatrix();
+  const Vec3d shift(0.3, -2.0, 5.0);
+  Stencil moved = s;
+  for (auto& p : moved.x) p = rot * p + shift;
+  CHECK(std::abs(energy(r, moved) - e0) <= 1e-9 * e0);
+
+  // The same in float32, the storage precision.
+  const BendingRest<float> rf = bendingRest<float>(rest.x[0].cast<float>(), rest.x[1].cast<float>(),
+                                                   rest.x[2].cast<float>(), rest.x[3].cast<float>());
+  auto energyF = [&](const Stencil& st) {
+    return bendingEnergy<float>(rf, st.x[0].cast<float>(), st.x[1].cast<float>(), st.x[2].cast<float>(),
+                                st.x[3].cast<float>());
+  };
+  const float ef = energyF(s);
+  CHECK(std::abs(energyF(moved) - ef) <= 1e-5f * ef);
+}
+
+TEST_CASE("bending: a hinge folded by theta has |v| = 2 |e0| sin(theta/2)", "[unit][bending]") {
+  const Stencil rest = flatStencil();
+  const BendingRest<double> r = bendingRest<double>(rest.x[0], rest.x[1], rest.x[2], rest.x[3]);
+  for (double deg : {1.0, 10.0, 45.0, 90.0, 150.0, 179.0}) {
+    const double theta = deg * std::numbers::pi / 180.0;
+    const Stencil s = folded(rest, theta);
+    const Vec3d v = bendingVector<double>(r.K, s.x[0], s.x[1], s.x[2], s.x[3]);
+    INFO("theta = " << deg << " deg");
+    CHECK(v.norm() == Approx(2.0 * r.hingeLength * std::sin(theta / 2)).epsilon(1e-9));
+    CHECK(std::abs(dihedralAngle<double>(s.x[0], s.x[1], s.x[2], s.x[3])) == Approx(theta).epsilon(1e-9));
+  }
+}
+
+TEST_CASE("bending: one projection of an isolated stencil with r = 0 is exact", "[unit][bending]") {
+  const Stencil rest = flatStencil();
+  const BendingRest<double> r = bendingRest<double>(rest.x[0], rest.x[1], rest.x[2], rest.x[3]);
+  Stencil s = folded(rest, 0.8);
+  const std::array<double, 4> w = {1.0, 2.0, 0.5, 1.5};
+  projectBending<double>(s.x[0], s.x[1], s.x[2], s.x[3], r.K, w, Vec3d::Zero(), 0.0, Vec3d::Zero());
+  CHECK(bendingVector<double>(r.K, s.x[0], s.x[1], s.x[2], s.x[3]).norm() < 1e-12);
+}
+
+TEST_CASE("bending: the signed dihedral angle tells a mountain fold from a valley fold", "[unit][bending]") {
+  const Stencil rest = flatStencil();
+  const Stencil up = folded(rest, 0.5), down = folded(rest, -0.5);
+  const double a = dihedralAngle<double>(up.x[0], up.x[1], up.x[2], up.x[3]);
+  const double b = dihedralAngle<double>(down.x[0], down.x[1], down.x[2], down.x[3]);
+  CHECK(a == Approx(-b));
+  CHECK(std::abs(a) == Approx(0.5));
+  CHECK(dihedralAngle<double>(rest.x[0], rest.x[1], rest.x[2], rest.x[3]) == Approx(0.0).margin(1e-12));
+}

@@ -1,0 +1,92 @@
+// Constraint colouring (DESIGN 2): no colour has two constraints sharing a written particle.
+#include <catch2/catch.hpp>
+#include <memory>
+#include <set>
+
+#include "crease/grid.hpp"
+#include "crease/world.hpp"
+#include "engine/src/world_state.hpp"
+#include "systems/colouring_system.hpp"
+
+using namespace crease;
+
+namespace {
+
+template <size_t N>
+void checkValid(const std::vector<std::array<uint32_t, N>>& constraints, const std::vector<uint8_t>& written,
+                const Colouring& c) {
+  REQUIRE(c.order.size() == constraints.size());
+  std::set<uint32_t> seen(c.order.begin(), c.order.end());
+  CHECK(seen.size() == constraints.size());  // every constraint exactly once
+  for (size_t r = 0; r < c.rangeCount(); ++r) {
+    if (c.hasOverflow && r == c.rangeCount() - 1) continue;  // solved serially
+    std::set<uint32_t> touched;
+    for (uint32_t k = c.colourStart[r]; k < c.colourStart[r + 1]; ++k)
+      for (uint32_t p : constraints[c.order[k]])
+        if (written[p]) CHECK(touched.insert(p).second);
+  }
+}
+
+std::unique_ptr<World> gridWorld(GridPattern pattern, int n) {
+  auto world = std::make_unique<World>();
+  World& w = *world;
+  GridDesc d;
+  d.resolutionX = d.resolutionZ = n;
+  d.pattern = pattern;
+  GridMesh m;
+  REQUIRE(makeGrid(d, &m).ok());
+  SheetDesc s;
+  s.positions = m.positions;
+  s.triangles = m.triangles;
+  SheetId id;
+  REQUIRE(w.addSheet(s, &id).ok());
+  const uint32_t corner = 0;
+  REQUIRE(w.pin(id, std::span<const uint32_t>(&corner, 1)).ok());
+  return world;
+}
+
+}  // namespace
+
+TEST_CASE("colouring: every grid pattern is coloured validly", "[unit][colouring]") {
+  for (GridPattern pattern : {GridPattern::kRegular, GridPattern::kAlternating, GridPattern::kEquilateral}) {
+    const auto w = gridWorld(pattern, 17);
+    const WorldState& s = w->state();
+    std::vector<uint8_t> written(s.particles.size());
+    for (size_t i = 0; i < written.size(); ++i) written[i] = !s.pinned[i];
+    checkValid(s.edges.particles, written, colourConstraints(std::span<const std::array<uint32_t, 2>>(s.edges.particles), written));
+    checkValid(s.stencils.particles, written,
+               colourConstraints(std::span<const std::array<uint32_t, 4>>(s.stencils.particles), written));
+  }
+}
+
+TEST_CASE("colouring: the world's sweeps are contiguous colour ranges with no shared particle", "[unit][colouring]") {
+  const auto w = gridWorld(GridPattern::kRegular, 21);
+  const WorldInfo info = w->info();  // bakes
+  const WorldState& s = w->state();
+  CHECK(info.stretchColours >= 6);  // lower bound: six edges meet at an interior particle
+  for (size_t r = 0; r + 1 < s.stretchSweep.start.size(); ++r) {
+    std::set<uint32_t> touched;
+    for (uint32_t e = s.stretchSweep.start[r]; e < s.stretchSweep.start[r + 1]; ++e)
+      for (uint32_t p : s.edges.particles[e])
+        if (!s.pinned[p]) CHECK(touched.insert(p).second);
+  }
+  CHECK(s.stretchSweep.start.back() == s.edges.size());
+  CHECK(s.bendSweep.start.back() == s.stencils.size());
+}
+
+TEST_CASE("colouring: a constraint that finds no free colour goes to the overflow set", "[unit][colouring]") {
+  // 70 edges sharing particle 0: at most 64 colours, the rest overflow.
+  std::vector<std::array<uint32_t, 2>> star;
+  for (uint32_t k = 1; k <= 70; ++k) star.push_back({0, k});
+  std::vector<uint8_t> written(71, 1);
+  const Colouring c = colourConstraints(std::span<const std::array<uint32_t, 2>>(star), written);
+  CHECK(c.colours == Colouring::kMaxColours);
+  CHECK(c.hasOverflow);
+  CHECK(c.colourStart.back() - c.colourStart[c.colours] == 6);
+  checkValid(star, written, c);
+  // Pinned particles take no slot: pin the hub and everything fits in one colour.
+  written[0] = 0;
+  const Colouring pinnedHub = colourConstraints(std::span<const std::array<uint32_t, 2>>(star), written);
+  CHECK(pinnedHub.colours == 1);
+  CHECK_FALSE(pinnedHub.hasOverflow);
+}

@@ -1,0 +1,455 @@
+#include "tools/scene.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "tools/obj_loader.hpp"
+
+namespace crease {
+namespace {
+
+using Json = nlohmann::json;
+
+// A position in the document: the JSON value and its dotted path, for messages.
+struct Field {
+  const Json& value;
+  std::string path;
+  const std::string& file;
+
+  [[noreturn]] void fail(const std::string& what) const {
+    throw SceneError(file + ": " + (path.empty() ? std::string("scene") : path) + ": " + what);
+  }
+  std::string child(const std::string& key) const { return path.empty() ? key : path + "." + key; }
+
+  const Json& object(std::initializer_list<const char*> allowed) const {
+    if (!value.is_object()) fail("must be an object");
+    for (const auto& [key, v] : value.items()) {
+      if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
+        std::string list;
+        for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
+        Field{v, child(key), file}.fail("unknown field (known here: " + list + ")");
+      }
+    }
+    return value;
+  }
+  bool has(const char* key) const { return value.contains(key); }
+  Field operator[](const char* key) const { return {value.at(key), child(key), file}; }
+  Field at(size_t i) const { return {value.at(i), path + "[" + std::to_string(i) + "]", file}; }
+
+  double number() const {
+    if (!value.is_number()) fail("must be a number");
+    const double v = value.get<double>();
+    if (!std::isfinite(v) || std::abs(v) > 3.4e38) fail("must be finite");
+    return v;
+  }
+  double positive() const {
+    const double v = number();
+    if (v <= 0) fail("must be positive (got " + value.dump() + ")");
+    return v;
+  }
+  double nonNegative() const {
+    const double v = number();
+    if (v < 0) fail("must be non-negative (got " + value.dump() + ")");
+    return v;
+  }
+  int64_t integer(int64_t lo, int64_t hi) const {
+    if (!value.is_number_integer()) fail("must be an integer");
+    if (value.is_number_unsigned() && value.get<uint64_t>() > uint64_t(INT64_MAX)) fail("is too large");
+    const int64_t v = value.get<int64_t>();
+    if (v < lo || v > hi) fail("must be between " + std::to_string(lo) + " and " + std::to_string(hi) + " (got " +
+                               std::to_string(v) + ")");
+    return v;
+  }
+  std::string string() const {
+    if (!value.is_string()) fail("must be a string");
+    return value.get<std::string>();
+  }
+  size_t arraySize(size_t lo, size_t hi) const {
+    if (!value.is_array()) fail("must be an array");
+    if (value.size() < lo || value.size() > hi) {
+      if (lo == hi) fail("must have " + std::to_string(lo) + " elements");
+      fail("must have between " + std::to_string(lo) + " and " + std::to_string(hi) + " elements");
+    }
+    return value.size();
+  }
+  Vec3 vec3() const {
+    arraySize(3, 3);
+    return {float(at(0).number()), float(at(1).number()), float(at(2).number())};
+  }
+};
+
+std::string lineColumn(const std::string& text, size_t byte) {
+  size_t line = 1, column = 1;
+  for (size_t i = 0; i < byte && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return "line " + std::to_string(line) + ", column " + std::to_string(column);
+}
+
+// `key.path=value`: value parsed as JSON, else taken as a string. Creates missing objects.
+void applyOverride(Json& doc, const std::string& assignment, const std::string& file) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) throw SceneError(file + ": --set '" + assignment + "' must be key.path=value");
+  const std::string path = assignment.substr(0, eq), text = assignment.substr(eq + 1);
+  Json value = Json::parse(text, nullptr, false);
+  if (value.is_discarded()) value = text;
+  Json* node = &doc;
+  std::stringstream parts(path);
+  std::string part, walked;
+  std::vector<std::string> keys;
+  while (std::getline(parts, part, '.')) keys.push_back(part);
+  for (size_t k = 0; k < keys.size(); ++k) {
+    const std::string& key = keys[k];
+    if (key.empty()) throw SceneError(file + ": --set '" + path + "' has an empty key");
+    walked += (walked.empty() ? "" : ".") + key;
+    const bool last = k + 1 == keys.size();
+    if (node->is_array()) {
+      size_t index = 0;
+      const auto [end, ec] = std::from_chars(key.data(), key.data() + key.size(), index);
+      if (ec != std::errc() || end != key.data() + key.size() || index >= node->size())
+        throw SceneError(file + ": --set " + walked + ": no such array element");
+      node = &(*node)[index];
+    } else {
+      if (node->is_null()) *node = Json::object();
+      if (!node->is_object()) throw SceneError(file + ": --set " + walked + ": the parent is not an object");
+      node = &(*node)[key];
+    }
+    if (last) *node = value;
+  }
+}
+
+Material preset(const Field& f) {
+  const std::string name = f.string();
+  if (name == "paper80") return Material{};  // 80 g/m^2 office paper (DESIGN 1.6)
+  f.fail("unknown material preset '" + name + "' (known: paper80)");
+}
+
+Material parseMaterial(const Field& f) {
+  f.object({"preset", "density", "bending_stiffness", "stretch_compliance", "yield_curvature", "weakening", "friction",
+            "thickness", "collision_thickness"});
+  Material m = f.has("preset") ? preset(f["preset"]) : Material{};
+  if (f.has("density")) m.density = float(f["density"].positive());
+  if (f.has("bending_stiffness")) m.bendingStiffness = float(f["bending_stiffness"].nonNegative());
+  if (f.has("stretch_compliance")) m.stretchCompliance = float(f["stretch_compliance"].nonNegative());
+  if (f.has("yield_curvature")) m.yieldCurvature = float(f["yield_curvature"].positive());
+  if (f.has("weakening")) m.weakening = float(f["weakening"].nonNegative());
+  if (f.has("friction")) m.friction = float(f["friction"].nonNegative());
+  if (f.has("thickness")) m.thickness = float(f["thickness"].positive());
+  if (f.has("collision_thickness")) m.collisionThickness = float(f["collision_thickness"].positive());
+  return m;
+}
+
+GridDesc parseGrid(const Field& f) {
+  f.object({"size", "resolution", "pattern", "origin"});
+  GridDesc g;
+  if (f.has("size")) {
+    const Field s = f["size"];
+    s.arraySize(2, 2);
+    g.sizeX = float(s.at(0).positive());
+    g.sizeZ = float(s.at(1).positive());
+  }
+  if (f.has("resolution")) {
+    const Field r = f["resolution"];
+    r.arraySize(2, 2);
+    g.resolutionX = int(r.at(0).integer(2, 1 << 20));
+    g.resolutionZ = int(r.at(1).integer(2, 1 << 20));
+  }
+  if (f.has("pattern")) {
+    const std::string p = f["pattern"].string();
+    if (p == "regular") g.pattern = GridPattern::kRegular;
+    else if (p == "alternating") g.pattern = GridPattern::kAlternating;
+    else if (p == "equilateral") g.pattern = GridPattern::kEquilateral;
+    else f["pattern"].fail("unknown pattern '" + p + "' (known: regular, alternating, equilateral)");
+  }
+  if (f.has("origin")) g.origin = f["origin"].vec3();
+  return g;
+}
+
+uint32_t systemFlag(const Field& f) {
+  const std::string s = f.string();
+  if (s == "stretch") return kSystemStretch;
+  if (s == "bend") return kSystemBend;
+  if (s == "box_collision") return kSystemBoxCollision;
+  if (s == "plasticity" || s == "damage" || s == "self_collision")
+    f.fail("system '" + s + "' is not available in this version of Crease yet");
+  f.fail("unknown system '" + s + "' (known: stretch, bend, plasticity, damage, box_collision, self_collision)");
+}
+
+std::vector<Keyframe> parseKeys(const Field& f) {
+  const size_t n = f.arraySize(1, 100000);
+  std::vector<Keyframe> keys;
+  for (size_t k = 0; k < n; ++k) {
+    const Field key = f.at(k);
+    key.object({"t", "offset"});
+    if (!key.has("t") || !key.has("offset")) key.fail("a key needs both t and offset");
+    Keyframe kf{float(key["t"].nonNegative()), key["offset"].vec3()};
+    if (!keys.empty() && kf.time < keys.back().time) key["t"].fail("keys must be in time order");
+    keys.push_back(kf);
+  }
+  return keys;
+}
+
+// The particles a pin or handle selects: a corner, explicit indices, a region of the rest
+// sheet, or the first columns of every row of a generated grid.
+std::vector<uint32_t> parseSelection(const Field& f, const Scene& scene, const std::vector<uint32_t>& rowStart) {
+  const auto& pos = scene.sheet.positions;
+  const int given = int(f.has("corner")) + int(f.has("particles")) + int(f.has("region")) + int(f.has("first_columns"));
+  if (given != 1) f.fail("needs exactly one of corner, particles, region, first_columns");
+  std::vector<uint32_t> out;
+  if (f.has("corner")) {
+    const Field c = f["corner"];
+    const std::string name = c.string();
+    float xmin = INFINITY, xmax = -INFINITY, zmin = INFINITY, zmax = -INFINITY;
+    for (const Vec3& p : pos) {
+      xmin = std::min(xmin, p.x), xmax = std::max(xmax, p.x);
+      zmin = std::min(zmin, p.z), zmax = std::max(zmax, p.z);
+    }
+    float cx, cz;
+    if (name == "top-left") cx = xmin, cz = zmax;
+    else if (name == "top-right") cx = xmax, cz = zmax;
+    else if (name == "bottom-left") cx = xmin, cz = zmin;
+    else if (name == "bottom-right") cx = xmax, cz = zmin;
+    else c.fail("unknown corner '" + name + "' (known: top-left, top-right, bottom-left, bottom-right)");
+    uint32_t best = 0;
+    float bestD = INFINITY;
+    for (uint32_t i = 0; i < pos.size(); ++i) {
+      const float d = (pos[i].x - cx) * (pos[i].x - cx) + (pos[i].z - cz) * (pos[i].z - cz);
+      if (d < bestD) bestD = d, best = i;
+    }
+    out.push_back(best);
+  } else if (f.has("particles")) {
+    const Field list = f["particles"];
+    const size_t n = list.arraySize(1, pos.size());
+    for (size_t k = 0; k < n; ++k) out.push_back(uint32_t(list.at(k).integer(0, int64_t(pos.size()) - 1)));
+  } else if (f.has("region")) {
+    const Field r = f["region"];
+    r.object({"min", "max"});
+    if (!r.has("min") || !r.has("max")) r.fail("a region needs min and max");
+    const Vec3 lo = r["min"].vec3(), hi = r["max"].vec3();
+    if (lo.x > hi.x || lo.y > hi.y || lo.z > hi.z) r.fail("min exceeds max");
+    for (uint32_t i = 0; i < pos.size(); ++i) {
+      const Vec3& p = pos[i];
+      if (p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z) out.push_back(i);
+    }
+    if (out.empty()) r.fail("selects no particle");
+  } else {
+    const Field c = f["first_columns"];
+    if (rowStart.empty()) c.fail("needs a generated grid sheet");
+    const int64_t columns = c.integer(1, 1 << 20);
+    for (size_t row = 0; row + 1 < rowStart.size(); ++row)
+      for (uint32_t i = rowStart[row]; i < rowStart[row + 1] && int64_t(i - rowStart[row]) < columns; ++i)
+        out.push_back(i);
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t maxParticles) {
+  const std::string fileName = file.string();
+  const Field root{doc, "", fileName};
+  root.object({"name", "duration", "gravity", "sheet", "pins", "handles", "boxes", "solver", "probe"});
+  Scene scene;
+  scene.file = file;
+  scene.name = root.has("name") ? root["name"].string() : file.stem().string();
+  if (scene.name.empty() || scene.name.find('/') != std::string::npos || scene.name == "." || scene.name == "..")
+    root["name"].fail("must be a non-empty name without '/'");
+  if (root.has("duration")) scene.duration = root["duration"].positive();
+  if (root.has("gravity")) scene.gravity = root["gravity"].vec3();
+
+  if (!root.has("sheet")) root.fail("needs a sheet");
+  const Field sheet = root["sheet"];
+  sheet.object({"grid", "mesh", "material", "systems"});
+  if (sheet.has("grid") == sheet.has("mesh")) sheet.fail("needs exactly one of grid and mesh");
+  std::vector<uint32_t> rowStart;
+  if (sheet.has("grid")) {
+    const GridDesc g = parseGrid(sheet["grid"]);
+    const uint64_t count = gridParticleCount(g);
+    if (count > maxParticles)
+      sheet["grid"].fail("has " + std::to_string(count) + " particles, more than the limit of " + std::to_string(maxParticles));
+    GridMesh mesh;
+    if (Status s = makeGrid(g, &mesh); !s.ok()) sheet["grid"].fail(s.message);
+    scene.grid = g;
+    scene.sheet.positions = std::move(mesh.positions);
+    scene.sheet.triangles = std::move(mesh.triangles);
+    rowStart = std::move(mesh.rowStart);
+  } else {
+    const std::string rel = sheet["mesh"].string();
+    if (rel.empty()) sheet["mesh"].fail("must name an OBJ file");
+    scene.meshFile = file.parent_path() / rel;
+    ObjMesh mesh = loadObj(scene.meshFile, maxParticles);
+    scene.sheet.positions = std::move(mesh.positions);
+    scene.sheet.triangles = std::move(mesh.triangles);
+  }
+  if (sheet.has("material")) scene.sheet.material = parseMaterial(sheet["material"]);
+
+  if (root.has("boxes")) {
+    const Field boxes = root["boxes"];
+    const size_t n = boxes.arraySize(0, 4096);
+    for (size_t b = 0; b < n; ++b) {
+      const Field box = boxes.at(b);
+      box.object({"min", "max", "friction", "keys"});
+      if (!box.has("min") || !box.has("max")) box.fail("a box needs min and max");
+      BoxDesc d;
+      d.min = box["min"].vec3();
+      d.max = box["max"].vec3();
+      if (d.min.x > d.max.x || d.min.y > d.max.y || d.min.z > d.max.z) box.fail("min exceeds max");
+      if (box.has("friction")) d.friction = float(box["friction"].nonNegative());
+      if (box.has("keys")) d.keys = parseKeys(box["keys"]);
+      scene.boxes.push_back(std::move(d));
+    }
+  }
+
+  scene.sheet.systems = kSystemStretch | kSystemBend | (scene.boxes.empty() ? 0u : uint32_t(kSystemBoxCollision));
+  scene.systems = {"stretch", "bend"};
+  if (!scene.boxes.empty()) scene.systems.push_back("box_collision");
+  if (sheet.has("systems")) {
+    const Field list = sheet["systems"];
+    const size_t n = list.arraySize(0, 16);
+    scene.sheet.systems = 0;
+    scene.systems.clear();
+    for (size_t k = 0; k < n; ++k) {
+      const uint32_t flag = systemFlag(list.at(k));
+      if (scene.sheet.systems & flag) list.at(k).fail("is listed twice");
+      scene.sheet.systems |= flag;
+      scene.systems.push_back(list.at(k).string());
+    }
+  }
+
+  if (root.has("pins")) {
+    const Field pins = root["pins"];
+    const size_t n = pins.arraySize(0, 100000);
+    for (size_t k = 0; k < n; ++k) {
+      const Field pin = pins.at(k);
+      pin.object({"corner", "particles", "region", "first_columns"});
+      for (uint32_t i : parseSelection(pin, scene, rowStart)) scene.pins.push_back(i);
+    }
+  }
+  if (root.has("handles")) {
+    const Field handles = root["handles"];
+    const size_t n = handles.arraySize(0, 4096);
+    std::set<uint32_t> driven;
+    for (size_t k = 0; k < n; ++k) {
+      const Field h = handles.at(k);
+      h.object({"corner", "particles", "region", "first_columns", "keys", "release"});
+      SceneHandle handle;
+      handle.particles = parseSelection(h, scene, rowStart);
+      for (uint32_t i : handle.particles)
+        if (!driven.insert(i).second) h.fail("particle " + std::to_string(i) + " is already driven by another handle");
+      if (h.has("keys")) handle.keys = parseKeys(h["keys"]);
+      if (h.has("release")) handle.release = float(h["release"].nonNegative());
+      scene.handles.push_back(std::move(handle));
+    }
+  }
+
+  if (root.has("solver")) {
+    const Field s = root["solver"];
+    s.object({"dt", "substeps", "iterations", "method", "damping"});
+    if (s.has("dt")) scene.dt = float(s["dt"].positive());
+    if (s.has("substeps")) scene.solver.substeps = int(s["substeps"].integer(1, 100000));
+    if (s.has("iterations")) scene.solver.iterations = int(s["iterations"].integer(1, 100000));
+    if (s.has("damping")) scene.solver.damping = float(s["damping"].nonNegative());
+    if (s.has("method")) {
+      const Field m = s["method"];
+      const std::string name = m.string();
+      if (name == "colored-gs") scene.solver.method = SolverMethod::kColoredGaussSeidel;
+      else if (name == "serial-gs") scene.solver.method = SolverMethod::kSerialGaussSeidel;
+      else if (name == "jacobi" || name == "pbd") m.fail("method '" + name + "' is not available in this version of Crease yet");
+      else m.fail("unknown method '" + name + "' (known: colored-gs, serial-gs, jacobi, pbd)");
+    }
+  }
+  const double steps = std::round(scene.duration / double(scene.dt));
+  if (steps > 1e7) root.fail("duration / dt gives more than 10,000,000 steps");
+  scene.steps = std::max<int64_t>(1, int64_t(steps));
+
+  if (root.has("probe")) {
+    const Field p = root["probe"];
+    p.object({"fold_line"});
+    if (!p.has("fold_line")) p.fail("needs fold_line");
+    const Field line = p["fold_line"];
+    line.arraySize(2, 2);
+    std::array<float, 4> l;
+    for (int k = 0; k < 2; ++k) {
+      const Field point = line.at(k);
+      point.arraySize(2, 2);
+      l[2 * k] = float(point.at(0).number());
+      l[2 * k + 1] = float(point.at(1).number());
+    }
+    if (l[0] == l[2] && l[1] == l[3]) line.fail("the two points must differ");
+    scene.foldLine = l;
+  }
+  return scene;
+}
+
+}  // namespace
+
+Scene parseScene(const std::string& text, const std::filesystem::path& file, const std::vector<std::string>& overrides,
+                 size_t maxParticles) {
+  const std::string name = file.string();
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) throw SceneError(name + ": the scene file is empty");
+  Json doc;
+  try {
+    doc = Json::parse(text);
+  } catch (const Json::parse_error& e) {
+    // e.byte is one past the offending character.
+    std::string what = e.what();
+    const size_t colon = what.rfind(": ");
+    throw SceneError(name + ": malformed JSON at " + lineColumn(text, e.byte == 0 ? 0 : e.byte - 1) + ": " +
+                     (colon == std::string::npos ? what : what.substr(colon + 2)));
+  } catch (const Json::exception& e) {  // e.g. a number too large for a double
+    throw SceneError(name + ": malformed JSON: " + e.what());
+  }
+  for (const std::string& o : overrides) applyOverride(doc, o, name);
+  return parseDocument(doc, file, maxParticles);
+}
+
+Scene loadScene(const std::filesystem::path& file, const std::vector<std::string>& overrides, size_t maxParticles) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) throw SceneError(file.string() + ": no such scene file");
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw SceneError(file.string() + ": cannot read the scene file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return parseScene(buffer.str(), file, overrides, maxParticles);
+}
+
+SheetId buildWorld(const Scene& scene, World& world) {
+  const std::string name = scene.file.string();
+  auto check = [&](const Status& s, const std::string& what) {
+    if (!s.ok()) throw SceneError(name + ": " + what + ": " + s.message);
+  };
+  check(world.setGravity(scene.gravity), "gravity");
+  check(world.setSolver(scene.solver), "solver");
+  SheetId sheet;
+  if (Status s = world.addSheet(scene.sheet, &sheet); !s.ok())
+    throw SceneError(scene.grid ? name + ": sheet: " + s.message : scene.meshFile.string() + ": " + s.message);
+  check(world.pin(sheet, scene.pins), "pins");
+  for (size_t b = 0; b < scene.boxes.size(); ++b) check(world.addBox(scene.boxes[b], nullptr), "boxes[" + std::to_string(b) + "]");
+  for (size_t k = 0; k < scene.handles.size(); ++k) {
+    HandleDesc h{sheet, scene.handles[k].particles, scene.handles[k].keys, scene.handles[k].release};
+    check(world.addHandle(h, nullptr), "handles[" + std::to_string(k) + "]");
+  }
+  if (scene.foldLine && std::isnan(world.foldAngleDeg(sheet, *scene.foldLine)))
+    throw SceneError(name + ": probe.fold_line: the line must have triangles on both sides");
+  return sheet;
+}
+
+std::string methodName(SolverMethod m) {
+  switch (m) {
+    case SolverMethod::kColoredGaussSeidel: return "colored-gs";
+    case SolverMethod::kSerialGaussSeidel: return "serial-gs";
+  }
+  return "unknown";
+}
+
+}  // namespace crease

@@ -1,0 +1,169 @@
+#include "tools/scene_runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "tools/render.hpp"
+
+namespace crease {
+namespace {
+
+namespace fs = std::filesystem;
+
+void writeFileAtomically(const fs::path& file, const std::string& text) {
+  const fs::path tmp = file.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    if (!out) throw SceneError(file.string() + ": cannot write");
+  }
+  fs::rename(tmp, file);
+}
+
+void writeObj(const fs::path& file, const std::vector<Vec3>& x, const std::vector<std::array<uint32_t, 3>>& tris) {
+  std::ostringstream s;
+  s.precision(9);
+  for (const Vec3& p : x) s << "v " << p.x << ' ' << p.y << ' ' << p.z << '\n';
+  for (const auto& t : tris) s << "f " << t[0] + 1 << ' ' << t[1] + 1 << ' ' << t[2] + 1 << '\n';
+  writeFileAtomically(file, s.str());
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+}  // namespace
+
+std::string hashToHex(uint64_t h) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+Metrics runScene(const Scene& scene, const RunOptions& options) {
+  World world;
+  if (Status s = world.setThreads(options.threads); !s.ok()) throw SceneError("--threads: " + s.message);
+  const SheetId sheet = buildWorld(scene, world);
+  const WorldInfo info = world.info();
+
+  Metrics m;
+  m.scene = scene.name;
+  m.method = methodName(scene.solver.method);
+  m.particles = info.particles;
+  m.edges = info.edges;
+  m.stencils = info.stencils;
+  m.stretchColours = info.stretchColours;
+  m.bendColours = info.bendColours;
+  m.threads = info.threads;
+  m.substeps = scene.solver.substeps;
+  m.iterations = scene.solver.iterations;
+
+  std::vector<Vec3> positions(world.particleCount(sheet));
+  std::vector<std::array<uint32_t, 3>> triangles(world.triangleCount(sheet));
+  world.copyTriangles(sheet, triangles);
+  if (options.out) {
+    fs::create_directories(*options.out);
+    if (options.writeObj) fs::create_directories(*options.out / "frames");
+  }
+
+  std::vector<double> stepMs;
+  stepMs.reserve(size_t(scene.steps));
+  double maxFold = -1;
+  for (int64_t k = 0; k < scene.steps; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Status s = world.step(scene.dt);
+    const auto t1 = std::chrono::steady_clock::now();
+    stepMs.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    m.steps = k + 1;
+    if (!s.ok()) {
+      m.finite = false;
+      m.error = "step " + std::to_string(k + 1) + ": " + s.message;
+      break;
+    }
+    // Diagnostics that feed the metrics only: outside the timed region.
+    if (scene.foldLine) maxFold = std::max(maxFold, world.foldAngleDeg(sheet, *scene.foldLine));
+    m.maxSelfIntersections = std::max(m.maxSelfIntersections, world.selfIntersections(sheet));
+    if (options.writeObj) {
+      world.copyPositions(sheet, positions);
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%05lld.obj", static_cast<long long>(k + 1));
+      writeObj(*options.out / "frames" / name, positions, triangles);
+    }
+    if (options.progress) options.progress(k + 1, scene.steps);
+  }
+  m.msPerStep = median(stepMs);
+  const SheetMeasures end = world.measure(sheet);
+  m.finite = m.finite && end.finite;
+  m.maxEdgeStrain = end.maxEdgeStrain;
+  m.bendingEnergy = end.bendingEnergy;
+  m.kineticEnergy = end.kineticEnergy;
+  m.maxSpeed = end.maxSpeed;
+  m.maxDrop = std::max(0.0, end.maxDrop);
+  if (scene.foldLine && m.finite) {
+    m.foldAngleDeg = world.foldAngleDeg(sheet, *scene.foldLine);
+    m.maxFoldAngleDeg = maxFold;
+  }
+  m.selfIntersections = m.finite ? world.selfIntersections(sheet) : 0;
+  m.stateHash = world.stateHash();
+
+  if (options.out) {
+    if (options.writePng) {
+      world.copyPositions(sheet, positions);
+      std::vector<RenderBox> boxes;
+      for (const BoxDesc& b : scene.boxes) boxes.push_back({b.min, b.max});
+      // Boxes where they are at the end of the run.
+      for (size_t b = 0; b < boxes.size(); ++b)
+        if (!scene.boxes[b].keys.empty()) {
+          const Keyframe& last = scene.boxes[b].keys.back();
+          const bool after = world.time() >= last.time;
+          if (after) {
+            boxes[b].min = {boxes[b].min.x + last.offset.x, boxes[b].min.y + last.offset.y, boxes[b].min.z + last.offset.z};
+            boxes[b].max = {boxes[b].max.x + last.offset.x, boxes[b].max.y + last.offset.y, boxes[b].max.z + last.offset.z};
+          }
+        }
+      if (!renderPng(*options.out / "final.png", positions, triangles, boxes))
+        throw SceneError((*options.out / "final.png").string() + ": cannot write");
+    }
+    writeFileAtomically(*options.out / "metrics.json", metricsToJson(m));
+  }
+  return m;
+}
+
+std::string metricsToJson(const Metrics& m) {
+  nlohmann::ordered_json j;
+  j["scene"] = m.scene;
+  j["particles"] = m.particles;
+  j["edges"] = m.edges;
+  j["stencils"] = m.stencils;
+  j["colours"] = {{"stretch", m.stretchColours}, {"bend", m.bendColours}};
+  j["threads"] = m.threads;
+  j["steps"] = m.steps;
+  j["substeps"] = m.substeps;
+  j["iterations"] = m.iterations;
+  j["method"] = m.method;
+  j["ms_per_step"] = m.msPerStep;
+  j["finite"] = m.finite;
+  auto number = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };
+  j["max_edge_strain"] = number(m.maxEdgeStrain);
+  j["bending_energy"] = number(m.bendingEnergy);
+  j["kinetic_energy_j"] = number(m.kineticEnergy);
+  j["max_speed_m_per_s"] = number(m.maxSpeed);
+  j["fold_angle_deg"] = m.foldAngleDeg ? number(*m.foldAngleDeg) : nullptr;
+  j["max_fold_angle_deg"] = m.maxFoldAngleDeg ? number(*m.maxFoldAngleDeg) : nullptr;
+  j["self_intersections"] = m.selfIntersections;
+  j["max_self_intersections"] = m.maxSelfIntersections;
+  j["max_drop_m"] = number(m.maxDrop);
+  j["state_hash"] = hashToHex(m.stateHash);
+  if (!m.error.empty()) j["error"] = m.error;
+  return j.dump(2) + "\n";
+}
+
+}  // namespace crease

@@ -1,0 +1,43 @@
+#pragma once
+// Runs a scene step by step and gathers the metrics of DESIGN 3.2. Shared by the
+// command line, the tests and the benchmarks.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "tools/scene.hpp"
+
+namespace crease {
+
+struct RunOptions {
+  int threads = 1;                       // 0 = every hardware thread
+  std::optional<std::filesystem::path> out;  // where metrics.json (and frames, picture) go
+  bool writeObj = false;                 // a frame per step under out/frames
+  bool writePng = false;                 // out/final.png
+  std::function<void(int64_t step, int64_t steps)> progress;
+};
+
+struct Metrics {
+  std::string scene, method;
+  size_t particles = 0, edges = 0, stencils = 0;
+  int stretchColours = 0, bendColours = 0, threads = 1, substeps = 1, iterations = 1;
+  int64_t steps = 0;         // steps taken
+  double msPerStep = 0;      // median over steps of World::step alone
+  bool finite = true;
+  double maxEdgeStrain = 0, bendingEnergy = 0, kineticEnergy = 0, maxSpeed = 0, maxDrop = 0;
+  std::optional<double> foldAngleDeg, maxFoldAngleDeg;
+  int64_t selfIntersections = 0, maxSelfIntersections = 0;
+  uint64_t stateHash = 0;
+  std::string error;  // why the run stopped early (non-finite state), empty otherwise
+};
+
+// Throws SceneError if the scene cannot be built. A run that becomes non-finite returns
+// metrics with finite = false and the error set.
+Metrics runScene(const Scene& scene, const RunOptions& options);
+
+std::string metricsToJson(const Metrics& m);
+std::string hashToHex(uint64_t h);
+
+}  // namespace crease
