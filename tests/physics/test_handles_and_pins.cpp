@@ -1,0 +1,85 @@
+// Pins hold particles still; handles drive them along keyframes and let go at release.
+#include <catch2/catch.hpp>
+
+#include "crease/grid.hpp"
+#include "crease/world.hpp"
+#include "test_support.hpp"
+
+using namespace crease;
+
+TEST_CASE("handles: a driven corner follows its keyframes and falls freely after release", "[physics][handles]") {
+  //   z
+  //   ^  3 --- 4 --- 5        a 3x2 sheet; particle 5 (x max, z max) is driven
+  //   |  0 --- 1 --- 2
+  //   +-----> x
+  World world;
+  GridDesc g;
+  g.sizeX = 0.02f, g.sizeZ = 0.01f, g.resolutionX = 3, g.resolutionZ = 2, g.origin = {0, 1, 0};
+  GridMesh mesh;
+  REQUIRE(makeGrid(g, &mesh).ok());
+  SheetDesc s;
+  s.positions = mesh.positions;
+  s.triangles = mesh.triangles;
+  SheetId id;
+  REQUIRE(world.addSheet(s, &id).ok());
+  HandleDesc h;
+  h.sheet = id;
+  h.particles = {5};
+  h.keys = {{0.0f, {0, 0, 0}}, {0.5f, {0, 0.1f, 0}}};
+  h.release = 0.5f;
+  REQUIRE(world.addHandle(h, nullptr).ok());
+  std::vector<Vec3> x(6);
+  for (int k = 0; k < 15; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());  // t = 0.25 s
+  world.copyPositions(id, x);
+  CHECK(x[5].y == Approx(1.05f).epsilon(1e-5));  // halfway up its keyframes
+  CHECK(x[5].x == Approx(0.02f));
+  for (int k = 0; k < 45; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());  // t = 1 s, released at 0.5 s
+  world.copyPositions(id, x);
+  CHECK(x[5].y < 1.0f);  // let go: the whole sheet falls
+}
+
+TEST_CASE("pins: pinned particles never move", "[physics][pins]") {
+  const Scene scene = loadScene(test::scenePath("hang.json"), {"duration=0.5"});
+  World world;
+  const SheetId id = buildWorld(scene, world);
+  std::vector<Vec3> rest(world.particleCount(id)), x(rest.size());
+  world.copyRestPositions(id, rest);
+  for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
+  world.copyPositions(id, x);
+  REQUIRE(scene.pins.size() == 2);
+  for (uint32_t p : scene.pins) {
+    CHECK(x[p].x == rest[p].x);
+    CHECK(x[p].y == rest[p].y);
+    CHECK(x[p].z == rest[p].z);
+  }
+}
+
+TEST_CASE("command line: a run that becomes non-finite exits 3 naming the step and particle", "[physics][cli]") {
+  test::TempDir dir;
+  std::string err;
+  // Gravity of 3e38 m/s^2 overflows float32 in the first step.
+  CHECK(test::runCli("run " + test::scenePath("drape.json").string() + " --quiet --out " + dir.path.string() +
+                         " --set gravity=[0,-3e38,0]",
+                     &err) == 3);
+  CHECK_THAT(err, Catch::Matchers::Contains("step 1") && Catch::Matchers::Contains("particle"));
+}
+
+TEST_CASE("mesh: a sheet from an OBJ file runs like the same grid", "[physics][mesh]") {
+  // Write the 11x11 regular grid of a scene as OBJ, then run both.
+  const Scene grid = loadScene(test::scenePath("hang.json"), {"duration=0.5", "sheet.grid.resolution=[11,11]"});
+  test::TempDir dir;
+  std::string obj;
+  for (const Vec3& p : grid.sheet.positions)
+    obj += "v " + std::to_string(p.x) + " " + std::to_string(p.y) + " " + std::to_string(p.z) + "\n";
+  for (const auto& t : grid.sheet.triangles)
+    obj += "f " + std::to_string(t[0] + 1) + " " + std::to_string(t[1] + 1) + " " + std::to_string(t[2] + 1) + "\n";
+  dir.write("sheet.obj", obj);
+  const auto file = dir.write("scene.json", R"({"duration": 0.5, "sheet": {"mesh": "sheet.obj"},
+      "pins": [{"corner": "top-left"}, {"corner": "top-right"}],
+      "solver": {"substeps": 2, "iterations": 20, "damping": 3}})");
+  RunOptions options;
+  const Metrics fromMesh = runScene(loadScene(file), options);
+  const Metrics fromGrid = runScene(grid, options);
+  CHECK(fromMesh.particles == 121);
+  CHECK(fromMesh.maxDrop == Approx(fromGrid.maxDrop).epsilon(1e-3));
+}
