@@ -1,5 +1,8 @@
-// Step throughput (issue 2): one World::step of a flat-then-falling sheet pinned at two
-// corners, 5 iterations, at several sizes. Reports ns per constraint projection.
+// Step throughput: one World::step of a flat sheet falling freely (1 cm cells, 5
+// iterations, 1 substep), swept over sheet size, thread count and solver variant.
+// Reports ns per constraint projection = time / (iterations x (edges + stencils)).
+//
+//   build/bin/crease_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
 #include "crease/grid.hpp"
@@ -9,31 +12,36 @@ using namespace crease;
 
 namespace {
 
+enum Variant { kColoredSimd, kColoredScalar, kSerial };
+const char* kVariantNames[] = {"colored-gs", "colored-gs-scalar", "serial-gs"};
+
 void BM_Step(benchmark::State& state) {
   const int n = int(state.range(0));
   const int threads = int(state.range(1));
+  const Variant variant = Variant(state.range(2));
   GridDesc g;
-  g.sizeX = g.sizeZ = 0.01f * float(n - 1);  // 1 cm cells
+  g.sizeX = g.sizeZ = 0.01f * float(n - 1);
   g.resolutionX = g.resolutionZ = n;
   g.origin = {0, 1, 0};
   GridMesh mesh;
   makeGrid(g, &mesh);
   SheetDesc s;
-  s.positions = mesh.positions;
-  s.triangles = mesh.triangles;
+  s.positions = std::move(mesh.positions);
+  s.triangles = std::move(mesh.triangles);
   World world;
   world.setThreads(threads);
   SolverSettings solver;
   solver.iterations = 5;
+  solver.method = variant == kSerial ? SolverMethod::kSerialGaussSeidel : SolverMethod::kColoredGaussSeidel;
+  solver.vectorize = variant == kColoredSimd;
   world.setSolver(solver);
   SheetId id;
   if (!world.addSheet(s, &id).ok()) return state.SkipWithError("sheet refused");
-  const uint32_t corners[2] = {uint32_t((n - 1) * n), uint32_t(n * n - 1)};
-  world.pin(id, corners);
   world.step(1.0f / 60.0f);  // bake outside the timing
   for (auto _ : state) world.step(1.0f / 60.0f);
   const WorldInfo info = world.info();
   const double projections = double(solver.iterations) * double(info.edges + info.stencils);
+  state.SetLabel(kVariantNames[variant]);
   state.counters["particles"] = double(info.particles);
   state.counters["ns_per_projection"] =
       benchmark::Counter(projections, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
@@ -41,16 +49,18 @@ void BM_Step(benchmark::State& state) {
   state.counters["colours_bend"] = info.bendColours;
 }
 
+void sweep(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"n", "threads", "variant"});
+  for (int n : {11, 64, 128, 256, 512})
+    for (int threads : {1, 2})
+      for (int v : {kColoredSimd, kColoredScalar, kSerial}) {
+        if (v == kSerial && threads > 1) continue;  // serial-gs is one thread by definition
+        b->Args({n, threads, v});
+      }
+}
+
 }  // namespace
 
-BENCHMARK(BM_Step)
-    ->ArgNames({"n", "threads"})
-    ->Args({11, 1})
-    ->Args({64, 1})
-    ->Args({128, 1})
-    ->Args({256, 1})
-    ->Args({256, 2})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+BENCHMARK(BM_Step)->Apply(sweep)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();

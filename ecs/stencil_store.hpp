@@ -16,21 +16,23 @@
 namespace crease {
 
 struct StencilStore {
+  // Hot: read and written by every sweep.
   std::vector<std::array<uint32_t, 4>> particles;  // global indices (x0, x1, x2, x3)
-  std::vector<std::array<float, 4>> K;             // Bergou's cotangent weights, 1/m^0 (dimensionless)
-  std::vector<float> areaSum;                      // A0 + A1 of the rest triangles, m^2
-  std::vector<float> restHingeLength;              // |e0| at rest, m
+  std::vector<Vec4f> K;                            // Bergou's cotangent weights (dimensionless), aligned
   std::vector<float> compliance;                   // alpha_b = (A0 + A1) / B_eff, m/N
-  std::vector<Vec3f> lambda;                       // XPBD multiplier (vector constraint)
+  std::vector<float> lambdaX, lambdaY, lambdaZ;    // XPBD multiplier of the vector constraint
+  // Cold: rest geometry.
+  std::vector<float> areaSum;                      // A0 + A1 of the rest triangles, m^2
 
   size_t size() const { return particles.size(); }
   void reserve(size_t n) {
     particles.reserve(n);
     K.reserve(n);
-    areaSum.reserve(n);
-    restHingeLength.reserve(n);
     compliance.reserve(n);
-    lambda.reserve(n);
+    lambdaX.reserve(n);
+    lambdaY.reserve(n);
+    lambdaZ.reserve(n);
+    areaSum.reserve(n);
   }
 };
 

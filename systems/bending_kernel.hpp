@@ -70,22 +70,25 @@ inline T dihedralAngle(const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x
   return std::atan2(n0.cross(n1).dot(t), n0.dot(n1));
 }
 
-// One XPBD projection of the vector constraint C = v(x) - r; positions updated in place,
-// returns the lambda increment. The gradient is constant (grad_i C = K_i I), so the
-// denominator is the same scalar for all three components.
+// One XPBD projection of the vector constraint C = v(x) - r on positions x0..x3 (each
+// pointing at three coordinates), in place. The gradient is constant (grad_i C = K_i I),
+// so the denominator is the same scalar for all three components. lambda (three values)
+// is updated in place. Written out in a fixed order, mirrored by the AVX2 sweep.
 template <class T>
-inline Vec3T<T> projectBending(Vec3T<T>& x0, Vec3T<T>& x1, Vec3T<T>& x2, Vec3T<T>& x3, const std::array<T, 4>& K,
-                               const std::array<T, 4>& w, const Vec3T<T>& restVector, T alphaTilde,
-                               const Vec3T<T>& lambda) {
-  const T denom = w[0] * K[0] * K[0] + w[1] * K[1] * K[1] + w[2] * K[2] * K[2] + w[3] * K[3] * K[3] + alphaTilde;
-  if (denom <= T(0)) return Vec3T<T>::Zero();
-  const Vec3T<T> c = bendingVector<T>(K, x0, x1, x2, x3) - restVector;
-  const Vec3T<T> dlambda = -(c + alphaTilde * lambda) / denom;
-  x0 += (w[0] * K[0]) * dlambda;
-  x1 += (w[1] * K[1]) * dlambda;
-  x2 += (w[2] * K[2]) * dlambda;
-  x3 += (w[3] * K[3]) * dlambda;
-  return dlambda;
+inline void projectBending(T* x0, T* x1, T* x2, T* x3, const T* K, const T* w, const T* restVector, T alphaTilde,
+                           T* lambda) {
+  const T denom = w[0] * (K[0] * K[0]) + w[1] * (K[1] * K[1]) + w[2] * (K[2] * K[2]) + w[3] * (K[3] * K[3]) + alphaTilde;
+  if (!(denom > T(0))) return;
+  const T a0 = w[0] * K[0], a1 = w[1] * K[1], a2 = w[2] * K[2], a3 = w[3] * K[3];
+  for (int c = 0; c < 3; ++c) {
+    const T v = K[0] * x0[c] + K[1] * x1[c] + K[2] * x2[c] + K[3] * x3[c] - restVector[c];
+    const T dl = -(v + alphaTilde * lambda[c]) / denom;
+    x0[c] += a0 * dl;
+    x1[c] += a1 * dl;
+    x2[c] += a2 * dl;
+    x3[c] += a3 * dl;
+    lambda[c] += dl;
+  }
 }
 
 }  // namespace crease

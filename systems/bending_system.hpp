@@ -8,14 +8,20 @@
 namespace crease {
 
 inline void solveBending(StencilStore& ss, ParticleStore& ps, size_t begin, size_t end, float invH2) {
-  Vec3f* p = ps.predicted.data();
-  const float* w = ps.inverseMass.data();
-  const Vec3f zero = Vec3f::Zero();
+  Vec4f* p = ps.predicted.data();
+  const float zero[3] = {0.0f, 0.0f, 0.0f};
   for (size_t s = begin; s < end; ++s) {
     const auto [i0, i1, i2, i3] = ss.particles[s];
-    ss.lambda[s] += projectBending<float>(p[i0], p[i1], p[i2], p[i3], ss.K[s], {w[i0], w[i1], w[i2], w[i3]}, zero,
-                                          ss.compliance[s] * invH2, ss.lambda[s]);
+    const float w[4] = {p[i0][3], p[i1][3], p[i2][3], p[i3][3]};
+    float lambda[3] = {ss.lambdaX[s], ss.lambdaY[s], ss.lambdaZ[s]};
+    projectBending<float>(p[i0].data(), p[i1].data(), p[i2].data(), p[i3].data(), ss.K[s].data(), w, zero,
+                          ss.compliance[s] * invH2, lambda);
+    ss.lambdaX[s] = lambda[0], ss.lambdaY[s] = lambda[1], ss.lambdaZ[s] = lambda[2];
   }
 }
+
+// The same sweep eight stencils at a time with AVX2, bit-identical to solveBending.
+// Only call where cpuHasAvx2() (systems/simd.hpp).
+void solveBendingAvx2(StencilStore& ss, ParticleStore& ps, size_t begin, size_t end, float invH2);
 
 }  // namespace crease

@@ -88,8 +88,8 @@ inline void findBoxContacts(const ParticleStore& ps, size_t begin, size_t end, c
     const BoxState& box = boxes[b];
     const Vec3f lo = box.min.array() - margin, hi = box.max.array() + margin;
     for (size_t i = begin; i < end; ++i) {
-      if (ps.inverseMass[i] == 0.0f) continue;
-      const Vec3f& p = ps.predicted[i];
+      if (ps.inverseMass(i) == 0.0f) continue;
+      const Vec3f p = ps.p(i);
       const Vec3f s = ps.position[i] + box.displacement;
       const bool inside = !((p.array() < lo.array()).any() || (p.array() > hi.array()).any());
       if (!inside && !segmentCrossesBox(s, p, lo, hi)) continue;
@@ -117,7 +117,7 @@ inline void findBoxContacts(const ParticleStore& ps, size_t begin, size_t end, c
 // Recomputing the total, never adding to it, makes repeated iterations count friction once.
 inline void solveBoxContacts(ParticleStore& ps, std::vector<BoxContact>& contacts, const std::vector<BoxState>& boxes) {
   for (BoxContact& c : contacts) {
-    Vec3f& p = ps.predicted[c.particle];
+    auto p = ps.p(c.particle);
     const float depth = c.offset - c.normal.dot(p);
     if (depth > 0.0f) {
       p += depth * c.normal;

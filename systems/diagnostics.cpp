@@ -20,19 +20,25 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     m.maxDrop = std::max(m.maxDrop, double(ps.rest[i].y()) - double(ps.position[i].y()));
     const double speed2 = ps.velocity[i].cast<double>().squaredNorm();
     m.maxSpeed = std::max(m.maxSpeed, std::sqrt(speed2));
-    if (ps.inverseMass[i] > 0) m.kineticEnergy += 0.5 * speed2 / double(ps.inverseMass[i]);
+    if (ps.inverseMass(i) > 0) m.kineticEnergy += 0.5 * speed2 / double(ps.inverseMass(i));
   }
+  double sumSquares = 0;
+  size_t edges = 0;
   for (size_t e = 0; e < w.edges.size(); ++e) {
     const auto [a, b] = w.edges.particles[e];
     if (!mine(a)) continue;
     const double len = (ps.position[a].cast<double>() - ps.position[b].cast<double>()).norm();
-    m.maxEdgeStrain = std::max(m.maxEdgeStrain, std::abs(len / double(w.edges.restLength[e]) - 1.0));
+    const double strain = len / double(w.edges.restLength[e]) - 1.0;
+    m.maxEdgeStrain = std::max(m.maxEdgeStrain, std::abs(strain));
+    sumSquares += strain * strain;
+    ++edges;
   }
+  m.rmsEdgeStrain = edges ? std::sqrt(sumSquares / double(edges)) : 0.0;
   for (size_t s = 0; s < w.stencils.size(); ++s) {
     const auto [i0, i1, i2, i3] = w.stencils.particles[s];
     if (!mine(i0)) continue;
     const auto& k = w.stencils.K[s];
-    const Vec3d v = bendingVector<double>({k[0], k[1], k[2], k[3]}, ps.position[i0].cast<double>(),
+    const Vec3d v = bendingVector<double>({double(k[0]), double(k[1]), double(k[2]), double(k[3])}, ps.position[i0].cast<double>(),
                                           ps.position[i1].cast<double>(), ps.position[i2].cast<double>(),
                                           ps.position[i3].cast<double>());
     // k_b E = |C|^2 / (2 alpha_b) with C = v (flat rest state).

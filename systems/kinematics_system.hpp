@@ -41,12 +41,12 @@ inline void driveHandles(ParticleStore& ps, std::vector<HandleState>& handles, d
   for (HandleState& h : handles) {
     if (!h.driving) continue;
     if (tEnd > h.release) {
-      for (size_t k = 0; k < h.particles.size(); ++k) ps.inverseMass[h.particles[k]] = h.releasedInverseMass[k];
+      for (size_t k = 0; k < h.particles.size(); ++k) ps.setInverseMass(h.particles[k], h.releasedInverseMass[k]);
       h.driving = false;
       continue;
     }
     const Vec3f offset = evaluateKeys(h.keys, tEnd);
-    for (uint32_t i : h.particles) ps.predicted[i] = ps.rest[i] + offset;
+    for (uint32_t i : h.particles) ps.p(i) = ps.rest[i] + offset;
   }
 }
 

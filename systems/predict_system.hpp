@@ -7,9 +7,9 @@ namespace crease {
 
 inline void predictParticles(ParticleStore& ps, size_t begin, size_t end, const Vec3f& gravity, float h) {
   for (size_t i = begin; i < end; ++i) {
-    if (ps.inverseMass[i] == 0.0f) continue;
+    if (ps.inverseMass(i) == 0.0f) continue;
     ps.velocity[i] += h * gravity;
-    ps.predicted[i] = ps.position[i] + h * ps.velocity[i];
+    ps.p(i) = ps.position[i] + h * ps.velocity[i];
   }
 }
 

@@ -7,13 +7,16 @@
 namespace crease {
 
 inline void solveStretch(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end, float invH2) {
-  Vec3f* p = ps.predicted.data();
-  const float* w = ps.inverseMass.data();
+  Vec4f* p = ps.predicted.data();
   for (size_t e = begin; e < end; ++e) {
     const auto [a, b] = es.particles[e];
-    es.lambda[e] += projectDistance<float>(p[a], p[b], w[a], w[b], es.restLength[e], es.compliance[e] * invH2,
-                                           es.lambda[e]);
+    es.lambda[e] += projectDistance<float>(p[a].data(), p[b].data(), p[a][3], p[b][3], es.restLength[e],
+                                           es.compliance[e] * invH2, es.lambda[e]);
   }
 }
+
+// The same sweep eight constraints at a time with AVX2, bit-identical to solveStretch.
+// Only call where cpuHasAvx2() (systems/simd.hpp).
+void solveStretchAvx2(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end, float invH2);
 
 }  // namespace crease

@@ -27,7 +27,7 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
     }
     std::vector<std::pair<float, uint32_t>> nearest;
     for (uint32_t i = begin; i < end; ++i) {
-      if (pinned[i] || ps.inverseMass[i] == 0.0f) continue;
+      if (pinned[i] || ps.inverseMass(i) == 0.0f) continue;
       nearest.clear();
       for (uint32_t a : anchors) nearest.push_back({(ps.rest[i] - ps.rest[a]).norm(), a});
       const size_t k = std::min(nearest.size(), size_t(perParticle));

@@ -17,12 +17,12 @@
 namespace crease {
 
 inline void solveTethers(const TetherStore& ts, ParticleStore& ps, size_t begin, size_t end) {
-  Vec3f* p = ps.predicted.data();
   for (size_t t = begin; t < end; ++t) {
-    const Vec3f d = p[ts.particle[t]] - p[ts.anchor[t]];
+    const Vec3f anchor = ps.p(ts.anchor[t]);
+    const Vec3f d = ps.p(ts.particle[t]) - anchor;
     const float len2 = d.squaredNorm(), l = ts.length[t];
     if (len2 <= l * l) continue;
-    p[ts.particle[t]] = p[ts.anchor[t]] + d * (l / std::sqrt(len2));
+    ps.p(ts.particle[t]) = anchor + d * (l / std::sqrt(len2));
   }
 }
 

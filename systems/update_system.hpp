@@ -9,10 +9,11 @@ inline void updateParticles(ParticleStore& ps, size_t begin, size_t end, float h
   const float invH = 1.0f / h;
   const float damp = 1.0f / (1.0f + damping * h);
   for (size_t i = begin; i < end; ++i) {
-    Vec3f v = (ps.predicted[i] - ps.position[i]) * invH;
-    if (ps.inverseMass[i] != 0.0f) v *= damp;
+    const Vec3f p = ps.p(i);
+    Vec3f v = (p - ps.position[i]) * invH;
+    if (ps.inverseMass(i) != 0.0f) v *= damp;
     ps.velocity[i] = v;
-    ps.position[i] = ps.predicted[i];
+    ps.position[i] = p;
   }
 }
 

@@ -354,7 +354,16 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
 
   if (root.has("solver")) {
     const Field s = root["solver"];
-    s.object({"dt", "substeps", "iterations", "method", "damping"});
+    s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation"});
+    if (s.has("relaxation")) {
+      const double omega = s["relaxation"].positive();
+      if (omega >= 2) s["relaxation"].fail("must be below 2");
+      scene.solver.relaxation = float(omega);
+    }
+    if (s.has("vectorize")) {
+      if (!s["vectorize"].value.is_boolean()) s["vectorize"].fail("must be true or false");
+      scene.solver.vectorize = s["vectorize"].value.get<bool>();
+    }
     if (s.has("dt")) scene.dt = float(s["dt"].positive());
     if (s.has("substeps")) scene.solver.substeps = int(s["substeps"].integer(1, 100000));
     if (s.has("iterations")) scene.solver.iterations = int(s["iterations"].integer(1, 100000));
@@ -364,7 +373,8 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
       const std::string name = m.string();
       if (name == "colored-gs") scene.solver.method = SolverMethod::kColoredGaussSeidel;
       else if (name == "serial-gs") scene.solver.method = SolverMethod::kSerialGaussSeidel;
-      else if (name == "jacobi" || name == "pbd") m.fail("method '" + name + "' is not available in this version of Crease yet");
+      else if (name == "jacobi") scene.solver.method = SolverMethod::kJacobi;
+      else if (name == "pbd") m.fail("method 'pbd' is not available in this version of Crease yet");
       else m.fail("unknown method '" + name + "' (known: colored-gs, serial-gs, jacobi, pbd)");
     }
   }
@@ -448,6 +458,7 @@ std::string methodName(SolverMethod m) {
   switch (m) {
     case SolverMethod::kColoredGaussSeidel: return "colored-gs";
     case SolverMethod::kSerialGaussSeidel: return "serial-gs";
+    case SolverMethod::kJacobi: return "jacobi";
   }
   return "unknown";
 }

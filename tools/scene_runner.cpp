@@ -103,6 +103,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   const SheetMeasures end = world.measure(sheet);
   m.finite = m.finite && end.finite;
   m.maxEdgeStrain = end.maxEdgeStrain;
+  m.rmsEdgeStrain = end.rmsEdgeStrain;
   m.bendingEnergy = end.bendingEnergy;
   m.kineticEnergy = end.kineticEnergy;
   m.maxSpeed = end.maxSpeed;
@@ -153,6 +154,7 @@ std::string metricsToJson(const Metrics& m) {
   j["finite"] = m.finite;
   auto number = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };
   j["max_edge_strain"] = number(m.maxEdgeStrain);
+  j["rms_edge_strain"] = number(m.rmsEdgeStrain);
   j["bending_energy"] = number(m.bendingEnergy);
   j["kinetic_energy_j"] = number(m.kineticEnergy);
   j["max_speed_m_per_s"] = number(m.maxSpeed);

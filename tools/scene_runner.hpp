@@ -26,7 +26,7 @@ struct Metrics {
   int64_t steps = 0;         // steps taken
   double msPerStep = 0;      // median over steps of World::step alone
   bool finite = true;
-  double maxEdgeStrain = 0, bendingEnergy = 0, kineticEnergy = 0, maxSpeed = 0, maxDrop = 0;
+  double maxEdgeStrain = 0, rmsEdgeStrain = 0, bendingEnergy = 0, kineticEnergy = 0, maxSpeed = 0, maxDrop = 0;
   std::optional<double> foldAngleDeg, maxFoldAngleDeg;
   int64_t selfIntersections = 0, maxSelfIntersections = 0;
   uint64_t stateHash = 0;

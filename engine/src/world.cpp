@@ -19,6 +19,8 @@
 #include "systems/intersection_check.hpp"
 #include "systems/kinematics_system.hpp"
 #include "systems/predict_system.hpp"
+#include "systems/simd.hpp"
+#include "systems/jacobi_system.hpp"
 #include "systems/stretch_system.hpp"
 #include "systems/tether_system.hpp"
 #include "systems/update_system.hpp"
@@ -87,9 +89,11 @@ Status World::setSolver(const SolverSettings& s) {
   if (s.substeps < 1) return invalid("solver substeps must be at least 1");
   if (s.iterations < 1) return invalid("solver iterations must be at least 1");
   if (!std::isfinite(s.damping) || s.damping < 0) return invalid("solver damping must be non-negative and finite (1/s)");
-  if (s.method != SolverMethod::kColoredGaussSeidel && s.method != SolverMethod::kSerialGaussSeidel)
+  if (s.method != SolverMethod::kColoredGaussSeidel && s.method != SolverMethod::kSerialGaussSeidel &&
+      s.method != SolverMethod::kJacobi)
     return invalid("unknown solver method");
-  if (s.method != state_->solver.method) state_->needsBake = true;
+  if (!(s.relaxation > 0 && s.relaxation < 2)) return invalid("solver relaxation must be in (0, 2)");
+  if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
   state_->solver = s;
   return Status::success();
 }
@@ -131,9 +135,9 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   w.pinned.resize(ps.size(), 0);
   for (size_t i = 0; i < desc.positions.size(); ++i) {
     const Vec3f x = toF(desc.positions[i]);
-    ps.position[base + i] = ps.predicted[base + i] = ps.rest[base + i] = x;
+    ps.position[base + i] = ps.rest[base + i] = x;
+    ps.predicted[base + i] = Vec4f(x.x(), x.y(), x.z(), float(1.0 / (double(desc.material.density) * topo.vertexArea[i])));
     ps.velocity[base + i] = Vec3f::Zero();
-    ps.inverseMass[base + i] = float(1.0 / (double(desc.material.density) * topo.vertexArea[i]));
   }
 
   double lengthSum = 0;
@@ -161,12 +165,13 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     for (const auto& st : topo.stencils) {
       const BendingRest<double> r = bendingRest<double>(restD(st[0]), restD(st[1]), restD(st[2]), restD(st[3]));
       w.stencils.particles.push_back({base + st[0], base + st[1], base + st[2], base + st[3]});
-      w.stencils.K.push_back({float(r.K[0]), float(r.K[1]), float(r.K[2]), float(r.K[3])});
+      w.stencils.K.push_back(Vec4f(float(r.K[0]), float(r.K[1]), float(r.K[2]), float(r.K[3])));
       w.stencils.areaSum.push_back(float(r.areaSum));
-      w.stencils.restHingeLength.push_back(float(r.hingeLength));
       // alpha_b = (A0 + A1) / (3 k_b) with k_b = B / 3 (DESIGN 1.3 calibration).
       w.stencils.compliance.push_back(float(r.areaSum / double(desc.material.bendingStiffness)));
-      w.stencils.lambda.push_back(Vec3f::Zero());
+      w.stencils.lambdaX.push_back(0.0f);
+      w.stencils.lambdaY.push_back(0.0f);
+      w.stencils.lambdaZ.push_back(0.0f);
     }
   }
   w.sheets.push_back(std::move(sheet));
@@ -189,7 +194,7 @@ Status World::pin(SheetId id, std::span<const uint32_t> particles) {
                      std::to_string(sheet->particleCount) + ")");
   for (uint32_t local : particles) {
     const uint32_t i = sheet->particleBegin + local;
-    w.particles.inverseMass[i] = 0.0f;
+    w.particles.setInverseMass(i, 0.0f);
     w.particles.velocity[i] = Vec3f::Zero();
     w.pinned[i] = 1;
     for (HandleState& h : w.handles)
@@ -238,8 +243,8 @@ Status World::addHandle(const HandleDesc& desc, HandleId* id) {
   h.keys = toKeys(desc.keys);
   h.release = desc.release;
   for (uint32_t i : h.particles) {
-    h.releasedInverseMass.push_back(w.particles.inverseMass[i]);
-    w.particles.inverseMass[i] = 0.0f;  // kinematic while driven
+    h.releasedInverseMass.push_back(w.particles.inverseMass(i));
+    w.particles.setInverseMass(i, 0.0f);  // kinematic while driven
   }
   w.handles.push_back(std::move(h));
   if (id) *id = HandleId{uint32_t(w.handles.size() - 1), 0};
@@ -261,13 +266,24 @@ static void bake(WorldState& w) {
     permute(w.stencils.particles, cs.order);
     permute(w.stencils.K, cs.order);
     permute(w.stencils.areaSum, cs.order);
-    permute(w.stencils.restHingeLength, cs.order);
     permute(w.stencils.compliance, cs.order);
-    permute(w.stencils.lambda, cs.order);
+    permute(w.stencils.lambdaX, cs.order);
+    permute(w.stencils.lambdaY, cs.order);
+    permute(w.stencils.lambdaZ, cs.order);
     w.bendSweep = toRanges(cs);
   } else {
     w.stretchSweep = serialRanges(w.edges.size());
     w.bendSweep = serialRanges(w.stencils.size());
+  }
+  if (w.solver.method == SolverMethod::kJacobi) {
+    const size_t n = w.particles.size();
+    w.stretchAdjacency = buildJacobiAdjacency<2>(std::span<const std::array<uint32_t, 2>>(w.edges.particles), n, written);
+    w.bendAdjacency = buildJacobiAdjacency<4>(std::span<const std::array<uint32_t, 4>>(w.stencils.particles), n, written);
+    w.jacobiDelta.assign(std::max(2 * w.edges.size(), 4 * w.stencils.size()), Vec3f::Zero());
+  } else {
+    w.stretchAdjacency = {};
+    w.bendAdjacency = {};
+    w.jacobiDelta = {};
   }
   // Tethers for sheets whose stretch is on and inextensible; only permanent pins anchor them.
   std::vector<std::pair<uint32_t, uint32_t>> tethered;
@@ -277,34 +293,37 @@ static void bake(WorldState& w) {
   buildTethers(w.particles, w.pinned, tethered, WorldState::kTethersPerParticle, w.tethers);
   const int slots = int(w.tethers.slotStart.size()) - 1;
   w.tetherSweep = {w.tethers.slotStart, slots, false};
+  w.useAvx2 = w.solver.vectorize && cpuHasAvx2();
   w.needsBake = false;
 }
 
-// Runs solve(begin, end) over every range of a sweep in order; a colour large enough is
-// split across the arena's threads (its constraints share no written particle).
+// Runs solve(begin, end, independent) over every range of a sweep in order. A colour's
+// constraints share no written particle (independent = true: they may be solved in any
+// order, eight at a time, or across the arena's threads when the colour is large enough);
+// the overflow set is solved in order on the calling thread. Colours are split statically,
+// so a thread meets the same region of the sheet in every colour and keeps it in its cache.
 template <class F>
 static void sweep(const WorldState& w, const SweepRanges& r, F&& solve) {
   for (size_t k = 0; k + 1 < r.start.size(); ++k) {
     const size_t begin = r.start[k], end = r.start[k + 1];
     const bool serial = int(k) >= r.colours;  // the overflow set
     if (serial || w.threads == 1 || end - begin < WorldState::kParallelThreshold) {
-      solve(begin, end);
+      solve(begin, end, !serial);
       continue;
     }
     tbb::parallel_for(
         tbb::blocked_range<size_t>(begin, end, WorldState::kBlockSize),
-        [&](const tbb::blocked_range<size_t>& b) { solve(b.begin(), b.end()); }, tbb::simple_partitioner());
+        [&](const tbb::blocked_range<size_t>& b) { solve(b.begin(), b.end(), true); }, tbb::static_partitioner());
   }
 }
 
-// Per-particle work, split in fixed blocks when the world is large enough.
+// Independent work over [0, n), split statically when large enough.
 template <class F>
-static void forParticles(const WorldState& w, F&& body) {
-  const size_t n = w.particles.size();
+static void forRange(const WorldState& w, size_t n, F&& body) {
   if (w.threads == 1 || n < WorldState::kParallelThreshold) return body(size_t(0), n);
   tbb::parallel_for(
       tbb::blocked_range<size_t>(0, n, WorldState::kBlockSize),
-      [&](const tbb::blocked_range<size_t>& b) { body(b.begin(), b.end()); }, tbb::simple_partitioner());
+      [&](const tbb::blocked_range<size_t>& b) { body(b.begin(), b.end()); }, tbb::static_partitioner());
 }
 
 // One substep of DESIGN 1.1.
@@ -324,7 +343,7 @@ static void substep(WorldState& w, float h) {
   if (!w.handles.empty()) driveHandles(ps, w.handles, tEnd);
 
   // 2. Predict.
-  forParticles(w, [&](size_t b, size_t e) { predictParticles(ps, b, e, w.gravity, h); });
+  forRange(w, ps.size(), [&](size_t b, size_t e) { predictParticles(ps, b, e, w.gravity, h); });
 
   // 3. Collide.
   w.contacts.clear();
@@ -336,16 +355,38 @@ static void substep(WorldState& w, float h) {
 
   // 4. Solve: stretch colours, bend colours, contacts; multipliers start at zero.
   std::fill(w.edges.lambda.begin(), w.edges.lambda.end(), 0.0f);
-  std::fill(w.stencils.lambda.begin(), w.stencils.lambda.end(), Vec3f::Zero());
+  std::fill(w.stencils.lambdaX.begin(), w.stencils.lambdaX.end(), 0.0f);
+  std::fill(w.stencils.lambdaY.begin(), w.stencils.lambdaY.end(), 0.0f);
+  std::fill(w.stencils.lambdaZ.begin(), w.stencils.lambdaZ.end(), 0.0f);
   for (int it = 0; it < w.solver.iterations; ++it) {
-    sweep(w, w.tetherSweep, [&](size_t b, size_t e) { solveTethers(w.tethers, ps, b, e); });
-    sweep(w, w.stretchSweep, [&](size_t b, size_t e) { solveStretch(w.edges, ps, b, e, invH2); });
-    sweep(w, w.bendSweep, [&](size_t b, size_t e) { solveBending(w.stencils, ps, b, e, invH2); });
+    sweep(w, w.tetherSweep, [&](size_t b, size_t e, bool) { solveTethers(w.tethers, ps, b, e); });
+    if (w.solver.method == SolverMethod::kJacobi) {
+      Vec3f* delta = w.jacobiDelta.data();
+      const float omega = w.solver.relaxation;
+      forRange(w, w.edges.size(), [&](size_t b, size_t e) { jacobiStretchCorrections(w.edges, ps, b, e, invH2, delta); });
+      forRange(w, ps.size(), [&](size_t b, size_t e) { jacobiApply(ps, w.stretchAdjacency, delta, b, e, omega); });
+      forRange(w, w.stencils.size(), [&](size_t b, size_t e) { jacobiBendCorrections(w.stencils, ps, b, e, invH2, delta); });
+      forRange(w, ps.size(), [&](size_t b, size_t e) { jacobiApply(ps, w.bendAdjacency, delta, b, e, omega); });
+      if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
+      continue;
+    }
+    sweep(w, w.stretchSweep, [&](size_t b, size_t e, bool independent) {
+      if (independent && w.useAvx2)
+        solveStretchAvx2(w.edges, ps, b, e, invH2);
+      else
+        solveStretch(w.edges, ps, b, e, invH2);
+    });
+    sweep(w, w.bendSweep, [&](size_t b, size_t e, bool independent) {
+      if (independent && w.useAvx2)
+        solveBendingAvx2(w.stencils, ps, b, e, invH2);
+      else
+        solveBending(w.stencils, ps, b, e, invH2);
+    });
     if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
   }
 
   // 5. Update velocities and positions.
-  forParticles(w, [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });
+  forRange(w, ps.size(), [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });
   w.time = tEnd;
 }
 

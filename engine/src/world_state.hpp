@@ -15,6 +15,7 @@
 #include "ecs/tether_store.hpp"
 #include "systems/box_collision_system.hpp"
 #include "systems/colouring_system.hpp"
+#include "systems/jacobi_system.hpp"
 #include "systems/kinematics_system.hpp"
 
 namespace crease {
@@ -61,11 +62,14 @@ class WorldState {
 
   // Set by anything that changes topology or pins; the next step recolours.
   bool needsBake = true;
+  bool useAvx2 = false;  // set by the bake: solver.vectorize and the CPU has AVX2
   SweepRanges stretchSweep, tetherSweep, bendSweep;
+  JacobiAdjacency stretchAdjacency, bendAdjacency;  // jacobi only
+  std::vector<Vec3f> jacobiDelta;                   // jacobi only: per-constraint corrections
   std::unique_ptr<tbb::task_arena> arena;
 
   // Sweeps below this many constraints run inline on the calling thread.
-  static constexpr size_t kParallelThreshold = 2048;
+  static constexpr size_t kParallelThreshold = 8192;
   static constexpr size_t kBlockSize = 512;
   // Long-range attachments per free particle of an inextensible pinned sheet.
   static constexpr int kTethersPerParticle = 2;

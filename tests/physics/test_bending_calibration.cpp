@@ -50,7 +50,8 @@ double interiorEnergyDensity(double R, bool axisAlongZ) {
     const auto& q = st.stencils.particles[k];
     if (onEdge(q[0]) || onEdge(q[1]) || onEdge(q[2]) || onEdge(q[3])) continue;
     const auto& K = st.stencils.K[k];
-    const Vec3d v = bendingVector<double>({K[0], K[1], K[2], K[3]}, x[q[0]], x[q[1]], x[q[2]], x[q[3]]);
+    const Vec3d v = bendingVector<double>({double(K[0]), double(K[1]), double(K[2]), double(K[3])}, x[q[0]], x[q[1]],
+                                          x[q[2]], x[q[3]]);
     energy += v.squaredNorm() / (2.0 * double(st.stencils.compliance[k]));
     area += double(st.stencils.areaSum[k]) / 3.0;
   }

@@ -105,8 +105,9 @@ TEST_CASE("bending: one projection of an isolated stencil with r = 0 is exact", 
   const Stencil rest = flatStencil();
   const BendingRest<double> r = bendingRest<double>(rest.x[0], rest.x[1], rest.x[2], rest.x[3]);
   Stencil s = folded(rest, 0.8);
-  const std::array<double, 4> w = {1.0, 2.0, 0.5, 1.5};
-  projectBending<double>(s.x[0], s.x[1], s.x[2], s.x[3], r.K, w, Vec3d::Zero(), 0.0, Vec3d::Zero());
+  const double w[4] = {1.0, 2.0, 0.5, 1.5}, zero[3] = {0, 0, 0};
+  double lambda[3] = {0, 0, 0};
+  projectBending<double>(s.x[0].data(), s.x[1].data(), s.x[2].data(), s.x[3].data(), r.K.data(), w, zero, 0.0, lambda);
   CHECK(bendingVector<double>(r.K, s.x[0], s.x[1], s.x[2], s.x[3]).norm() < 1e-12);
 }
 

@@ -23,6 +23,7 @@ enum SystemFlags : uint32_t {
 enum class SolverMethod {
   kColoredGaussSeidel,  // colour by colour, each colour in parallel (default)
   kSerialGaussSeidel,   // mesh order, one thread
+  kJacobi,              // every constraint reads the sweep's old positions; averaged, relaxed corrections
 };
 
 struct Material {
@@ -41,6 +42,8 @@ struct SolverSettings {
   int iterations = 5;                // >= 1
   SolverMethod method = SolverMethod::kColoredGaussSeidel;
   float damping = 0.0f;              // velocity damping rate, 1/s, >= 0
+  float relaxation = 1.5f;           // Jacobi's relaxation factor omega, in (0, 2)
+  bool vectorize = true;             // AVX2 sweeps where the CPU has them (bit-identical to scalar)
 };
 
 struct SheetDesc {
@@ -77,6 +80,7 @@ struct WorldInfo {
 // Diagnostics of the current state (DESIGN 3.2); evaluated on demand, never inside step().
 struct SheetMeasures {
   double maxEdgeStrain = 0;    // max |L'/L - 1|
+  double rmsEdgeStrain = 0;    // root mean square of L'/L - 1: the stretch constraints' residual
   double bendingEnergy = 0;    // J
   double kineticEnergy = 0;    // J
   double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
