@@ -1,0 +1,88 @@
+// Solver variants: the vector path gives the scalar path's bits; Jacobi is deterministic;
+// every method settles to the same shape; colouring does not buy speed with accuracy.
+#include <catch2/catch.hpp>
+
+#include "systems/simd.hpp"
+#include "test_support.hpp"
+
+using namespace crease;
+
+namespace {
+
+std::vector<Vec3> settle(const std::vector<std::string>& overrides) {
+  const Scene scene = loadScene(test::scenePath("hang.json"), overrides);
+  World world;
+  const SheetId id = buildWorld(scene, world);
+  for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
+  std::vector<Vec3> x(world.particleCount(id));
+  world.copyPositions(id, x);
+  return x;
+}
+
+double maxDistance(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  double worst = 0;
+  for (size_t i = 0; i < a.size(); ++i)
+    worst = std::max(worst, double(std::hypot(a[i].x - b[i].x, a[i].y - b[i].y, a[i].z - b[i].z)));
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("solver: the AVX2 sweeps give the scalar sweeps' bits", "[determinism][solver][simd]") {
+  if (!cpuHasAvx2()) {
+    WARN("this CPU has no AVX2: only the scalar path runs here");
+    return;
+  }
+  for (const char* scene : {"hang.json", "drape.json", "cantilever.json"}) {
+    INFO(scene);
+    const Metrics simd = test::runSceneFile(scene, {"duration=0.5", "solver.vectorize=true"});
+    const Metrics scalar = test::runSceneFile(scene, {"duration=0.5", "solver.vectorize=false"});
+    CHECK(simd.stateHash == scalar.stateHash);
+  }
+  const std::vector<std::string> big = {"duration=0.2", "sheet.grid.resolution=[96,96]"};
+  auto with = [&](const char* v) {
+    auto o = big;
+    o.push_back(v);
+    return o;
+  };
+  CHECK(test::runSceneFile("drape.json", with("solver.vectorize=true"), 2).stateHash ==
+        test::runSceneFile("drape.json", with("solver.vectorize=false"), 1).stateHash);
+}
+
+TEST_CASE("solver: jacobi gives the same bits at 1, 2 and 3 threads", "[determinism][solver]") {
+  const std::vector<std::string> o = {"duration=0.25", "sheet.grid.resolution=[96,96]", "solver.method=jacobi"};
+  const Metrics one = test::runSceneFile("drape.json", o, 1);
+  CHECK(one.method == "jacobi");
+  CHECK(test::runSceneFile("drape.json", o, 2).stateHash == one.stateHash);
+  CHECK(test::runSceneFile("drape.json", o, 3).stateHash == one.stateHash);
+}
+
+TEST_CASE("solver: jacobi and serial-gs settle to the same shape as colored-gs", "[physics][solver]") {
+  const std::vector<Vec3> colored = settle({"solver.iterations=100"});
+  const std::vector<Vec3> serial = settle({"solver.iterations=100", "solver.method=serial-gs"});
+  const std::vector<Vec3> jacobi = settle({"solver.iterations=100", "solver.method=jacobi"});
+  CHECK(maxDistance(colored, serial) < 1e-3);  // m, on a 0.2 m sheet
+  CHECK(maxDistance(colored, jacobi) < 1e-3);
+}
+
+TEST_CASE("solver: after 5 iterations colored-gs leaves a residual within 10% of serial-gs", "[physics][solver]") {
+  // Both start from the same mid-fall state of the hanging sheet, then take one step.
+  auto residualAfterOneStep = [](SolverMethod method) {
+    const Scene scene = loadScene(test::scenePath("hang.json"), {"solver.method=serial-gs"});
+    World world;
+    const SheetId id = buildWorld(scene, world);
+    for (int k = 0; k < 20; ++k) REQUIRE(world.step(scene.dt).ok());
+    SolverSettings s = scene.solver;
+    s.method = method;
+    s.iterations = 5;
+    s.substeps = 1;
+    REQUIRE(world.setSolver(s).ok());
+    REQUIRE(world.step(scene.dt).ok());
+    return world.measure(id).rmsEdgeStrain;
+  };
+  const double colored = residualAfterOneStep(SolverMethod::kColoredGaussSeidel);
+  const double serial = residualAfterOneStep(SolverMethod::kSerialGaussSeidel);
+  INFO("rms edge strain: colored " << colored << ", serial " << serial);
+  CHECK(colored > 0);
+  CHECK(colored <= 1.1 * serial);
+}
