@@ -21,8 +21,6 @@ struct StencilStore {
   std::vector<Vec4f> K;                            // Bergou's cotangent weights (dimensionless), aligned
   std::vector<float> compliance;                   // alpha_b = (A0 + A1) / B_eff, m/N
   std::vector<float> lambdaX, lambdaY, lambdaZ;    // XPBD multiplier of the vector constraint
-  // Cold: rest geometry.
-  std::vector<float> areaSum;                      // A0 + A1 of the rest triangles, m^2
 
   size_t size() const { return particles.size(); }
   void reserve(size_t n) {
@@ -32,7 +30,6 @@ struct StencilStore {
     lambdaX.reserve(n);
     lambdaY.reserve(n);
     lambdaZ.reserve(n);
-    areaSum.reserve(n);
   }
 };
 

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
+#include <tuple>
 #include <vector>
 
 namespace crease {
@@ -39,48 +39,60 @@ bool trianglesIntersect(const std::array<Vec3d, 3>& s, const std::array<Vec3d, 3
 int64_t countSelfIntersections(std::span<const Vec3f> x, std::span<const std::array<uint32_t, 3>> tris) {
   const size_t n = tris.size();
   if (n < 2) return 0;
-  std::vector<Vec3d> lo(n), hi(n);
+  std::vector<Vec3f> lo(n), hi(n);
   double extent = 0;
   for (size_t f = 0; f < n; ++f) {
-    const Vec3d a = x[tris[f][0]].cast<double>(), b = x[tris[f][1]].cast<double>(), c = x[tris[f][2]].cast<double>();
+    const Vec3f a = x[tris[f][0]], b = x[tris[f][1]], c = x[tris[f][2]];
     lo[f] = a.cwiseMin(b).cwiseMin(c);
     hi[f] = a.cwiseMax(b).cwiseMax(c);
-    extent += (hi[f] - lo[f]).maxCoeff();
+    extent += double((hi[f] - lo[f]).maxCoeff());
   }
-  const double cell = std::max(2.0 * extent / double(n), 1e-9);
-  auto cellOf = [&](double v) { return int64_t(std::floor(v / cell)); };
-  auto key = [](int64_t i, int64_t j, int64_t k) {
-    return uint64_t(i * 73856093) ^ uint64_t(j * 19349663) ^ uint64_t(k * 83492791);
+  if (!std::isfinite(extent)) return 0;
+  // Uniform cells about twice the mean triangle size; a triangle is listed in every cell its
+  // box overlaps. Sorting the list groups each cell's triangles (no hash table).
+  const float cell = float(std::max(2.0 * extent / double(n), 1e-9));
+  struct Entry {
+    int32_t i, j, k;
+    uint32_t tri;
   };
-  std::unordered_map<uint64_t, std::vector<uint32_t>> grid;
-  grid.reserve(n * 2);
-  for (size_t f = 0; f < n; ++f)
-    for (int64_t i = cellOf(lo[f].x()); i <= cellOf(hi[f].x()); ++i)
-      for (int64_t j = cellOf(lo[f].y()); j <= cellOf(hi[f].y()); ++j)
-        for (int64_t k = cellOf(lo[f].z()); k <= cellOf(hi[f].z()); ++k) grid[key(i, j, k)].push_back(uint32_t(f));
-
-  std::vector<uint64_t> pairs;
-  for (const auto& [cellKey, list] : grid)
-    for (size_t p = 0; p < list.size(); ++p)
-      for (size_t q = p + 1; q < list.size(); ++q) {
-        const uint32_t a = std::min(list[p], list[q]), b = std::max(list[p], list[q]);
-        if ((lo[a].array() > hi[b].array()).any() || (lo[b].array() > hi[a].array()).any()) continue;
-        pairs.push_back((uint64_t(a) << 32) | b);
-      }
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  auto cellOf = [&](const Vec3f& p) {
+    return Eigen::Vector3i(int(std::floor(p.x() / cell)), int(std::floor(p.y() / cell)), int(std::floor(p.z() / cell)));
+  };
+  std::vector<Entry> entries;
+  entries.reserve(n * 2);
+  for (size_t f = 0; f < n; ++f) {
+    const Eigen::Vector3i a = cellOf(lo[f]), b = cellOf(hi[f]);
+    for (int i = a.x(); i <= b.x(); ++i)
+      for (int j = a.y(); j <= b.y(); ++j)
+        for (int k = a.z(); k <= b.z(); ++k) entries.push_back({i, j, k, uint32_t(f)});
+  }
+  std::sort(entries.begin(), entries.end(), [](const Entry& p, const Entry& q) {
+    return std::tie(p.i, p.j, p.k, p.tri) < std::tie(q.i, q.j, q.k, q.tri);
+  });
 
   int64_t count = 0;
-  for (uint64_t pr : pairs) {
-    const auto& s = tris[pr >> 32];
-    const auto& t = tris[pr & 0xffffffffu];
-    bool adjacent = false;  // sharing a vertex: touching by construction, not an intersection
-    for (uint32_t u : s)
-      for (uint32_t v : t) adjacent |= u == v;
-    if (adjacent) continue;
-    const std::array<Vec3d, 3> a = {x[s[0]].cast<double>(), x[s[1]].cast<double>(), x[s[2]].cast<double>()};
-    const std::array<Vec3d, 3> b = {x[t[0]].cast<double>(), x[t[1]].cast<double>(), x[t[2]].cast<double>()};
-    count += trianglesIntersect(a, b);
+  for (size_t g = 0; g < entries.size();) {
+    size_t e = g + 1;
+    while (e < entries.size() && entries[e].i == entries[g].i && entries[e].j == entries[g].j && entries[e].k == entries[g].k)
+      ++e;
+    for (size_t p = g; p < e; ++p)
+      for (size_t q = p + 1; q < e; ++q) {
+        const uint32_t a = entries[p].tri, b = entries[q].tri;
+        if ((lo[a].array() > hi[b].array()).any() || (lo[b].array() > hi[a].array()).any()) continue;
+        // Test each pair once: in the first cell both boxes share.
+        const Eigen::Vector3i first = cellOf(lo[a].cwiseMax(lo[b]));
+        if (first.x() != entries[g].i || first.y() != entries[g].j || first.z() != entries[g].k) continue;
+        bool adjacent = false;  // sharing a vertex: touching by construction, not an intersection
+        for (uint32_t u : tris[a])
+          for (uint32_t v : tris[b]) adjacent |= u == v;
+        if (adjacent) continue;
+        const auto& s = tris[a];
+        const auto& t = tris[b];
+        const std::array<Vec3d, 3> da = {x[s[0]].cast<double>(), x[s[1]].cast<double>(), x[s[2]].cast<double>()};
+        const std::array<Vec3d, 3> db = {x[t[0]].cast<double>(), x[t[1]].cast<double>(), x[t[2]].cast<double>()};
+        count += trianglesIntersect(da, db);
+      }
+    g = e;
   }
   return count;
 }

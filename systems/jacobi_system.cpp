@@ -10,8 +10,11 @@ void jacobiStretchCorrections(EdgeStore& es, const ParticleStore& ps, size_t beg
   for (size_t e = begin; e < end; ++e) {
     const auto [a, b] = es.particles[e];
     Vec3f pa = ps.p(a), pb = ps.p(b);
-    es.lambda[e] += projectDistance<float>(pa.data(), pb.data(), ps.inverseMass(a), ps.inverseMass(b), es.restLength[e],
-                                           es.compliance[e] * invH2, es.lambda[e]);
+    const float alphaTilde = es.compliant() ? es.compliance[e] * invH2 : 0.0f;
+    const float lambda = es.compliant() ? es.lambda[e] : 0.0f;
+    const float dl = projectDistance<float>(pa.data(), pb.data(), ps.inverseMass(a), ps.inverseMass(b), es.restLength[e],
+                                            alphaTilde, lambda);
+    if (es.compliant()) es.lambda[e] += dl;
     delta[2 * e] = pa - ps.p(a);
     delta[2 * e + 1] = pb - ps.p(b);
   }

@@ -8,6 +8,13 @@ namespace crease {
 
 inline void solveStretch(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end, float invH2) {
   Vec4f* p = ps.predicted.data();
+  if (!es.compliant()) {
+    for (size_t e = begin; e < end; ++e) {
+      const auto [a, b] = es.particles[e];
+      projectDistance<float>(p[a].data(), p[b].data(), p[a][3], p[b][3], es.restLength[e], 0.0f, 0.0f);
+    }
+    return;
+  }
   for (size_t e = begin; e < end; ++e) {
     const auto [a, b] = es.particles[e];
     es.lambda[e] += projectDistance<float>(p[a].data(), p[b].data(), p[a][3], p[b][3], es.restLength[e],

@@ -58,13 +58,14 @@ inline __m256 neg(__m256 v) { return _mm256_xor_ps(v, _mm256_set1_ps(-0.0f)); }
 void solveStretchAvx2(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end, float invH2) {
   Vec4f* p = ps.predicted.data();
   const __m256 vInvH2 = _mm256_set1_ps(invH2), eps = _mm256_set1_ps(1e-12f), zero = _mm256_setzero_ps();
+  const bool compliant = es.compliant();
   size_t e = begin;
   for (; e + 8 <= end; e += 8) {
     uint32_t ia[8], ib[8];
     for (int k = 0; k < 8; ++k) ia[k] = es.particles[e + k][0], ib[k] = es.particles[e + k][1];
     Lanes a = gather(p, ia), b = gather(p, ib);
-    const __m256 at = _mm256_mul_ps(_mm256_loadu_ps(&es.compliance[e]), vInvH2);
-    const __m256 lambda = _mm256_loadu_ps(&es.lambda[e]);
+    const __m256 at = compliant ? _mm256_mul_ps(_mm256_loadu_ps(&es.compliance[e]), vInvH2) : zero;
+    const __m256 lambda = compliant ? _mm256_loadu_ps(&es.lambda[e]) : zero;
     const __m256 dx = _mm256_sub_ps(a.x, b.x), dy = _mm256_sub_ps(a.y, b.y), dz = _mm256_sub_ps(a.z, b.z);
     const __m256 len = _mm256_sqrt_ps(
         _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz)));
@@ -82,7 +83,7 @@ void solveStretchAvx2(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end
     b.z = _mm256_sub_ps(b.z, _mm256_mul_ps(sb, dz));
     scatter(p, ia, a);
     scatter(p, ib, b);
-    _mm256_storeu_ps(&es.lambda[e], _mm256_add_ps(lambda, dl));
+    if (compliant) _mm256_storeu_ps(&es.lambda[e], _mm256_add_ps(lambda, dl));
   }
   solveStretch(es, ps, e, end, invH2);
 }

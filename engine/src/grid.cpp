@@ -23,6 +23,8 @@ Status makeGrid(const GridDesc& d, GridMesh* out) {
   GridMesh m;
   const int nx = d.resolutionX, nz = d.resolutionZ;
   const float dx = d.sizeX / float(nx - 1), dz = d.sizeZ / float(nz - 1);
+  m.positions.reserve(gridParticleCount(d));
+  m.triangles.reserve(2 * size_t(nx) * size_t(nz));
   std::vector<std::vector<float>> rowX(nz);
   for (int j = 0; j < nz; ++j) {
     auto& xs = rowX[j];

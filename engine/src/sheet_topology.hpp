@@ -11,10 +11,10 @@
 namespace crease {
 
 struct SheetTopology {
-  std::vector<std::array<uint32_t, 2>> edges;     // local indices, in order of first appearance
-  std::vector<double> edgeArea;                   // each edge's share of sheet area, m^2
-  std::vector<std::array<uint32_t, 4>> stencils;  // (x0, x1, x2, x3) as in StencilStore
-  std::vector<double> vertexArea;                 // a third of the adjacent triangles' area, m^2
+  std::vector<std::array<uint32_t, 2>> edges;     // local indices (lo, hi), sorted
+  std::vector<float> edgeArea;                    // each edge's share of sheet area, m^2
+  std::vector<std::array<uint32_t, 4>> stencils;  // (x0, x1, x2, x3) as in StencilStore, in edge order
+  std::vector<float> vertexArea;                  // a third of the adjacent triangles' area, m^2
 };
 
 // Rejects (with a message naming the element): no triangles, an index out of range, a

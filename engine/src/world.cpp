@@ -140,6 +140,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     ps.velocity[base + i] = Vec3f::Zero();
   }
 
+  topo.vertexArea = {};  // consumed: free each piece of the topology as soon as it is used
   double lengthSum = 0;
   for (const auto& e : topo.edges) lengthSum += (toF(desc.positions[e[0]]) - toF(desc.positions[e[1]])).norm();
   sheet.meanEdgeLength = float(lengthSum / double(topo.edges.size()));
@@ -147,6 +148,11 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     sheet.material.collisionThickness = std::max(0.25f * sheet.meanEdgeLength, sheet.material.thickness);
 
   if (desc.systems & kSystemStretch) {
+    const bool compliant = desc.material.stretchCompliance > 0 || w.edges.compliant();
+    if (compliant && !w.edges.compliant()) {  // the first compliant sheet: earlier edges are hard
+      w.edges.compliance.assign(w.edges.size(), 0.0f);
+      w.edges.lambda.assign(w.edges.size(), 0.0f);
+    }
     w.edges.reserve(w.edges.size() + topo.edges.size());
     for (size_t e = 0; e < topo.edges.size(); ++e) {
       const auto [a, b] = topo.edges[e];
@@ -155,10 +161,13 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
       w.edges.restLength.push_back(float(length));
       // Per-unit-sheet compliance alpha_s: energy density k_s/2 eps^2 with k_s = 1/alpha_s
       // over the edge's area share A_e gives alpha_e = alpha_s L^2 / A_e (resolution independent).
-      w.edges.compliance.push_back(float(double(desc.material.stretchCompliance) * length * length / topo.edgeArea[e]));
+      if (!compliant) continue;
+      w.edges.compliance.push_back(float(double(desc.material.stretchCompliance) * length * length / double(topo.edgeArea[e])));
       w.edges.lambda.push_back(0.0f);
     }
   }
+  topo.edges = {};
+  topo.edgeArea = {};
   if ((desc.systems & kSystemBend) && desc.material.bendingStiffness > 0) {
     w.stencils.reserve(w.stencils.size() + topo.stencils.size());
     auto restD = [&](uint32_t i) { return toF(desc.positions[i]).cast<double>().eval(); };
@@ -166,7 +175,6 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
       const BendingRest<double> r = bendingRest<double>(restD(st[0]), restD(st[1]), restD(st[2]), restD(st[3]));
       w.stencils.particles.push_back({base + st[0], base + st[1], base + st[2], base + st[3]});
       w.stencils.K.push_back(Vec4f(float(r.K[0]), float(r.K[1]), float(r.K[2]), float(r.K[3])));
-      w.stencils.areaSum.push_back(float(r.areaSum));
       // alpha_b = (A0 + A1) / (3 k_b) with k_b = B / 3 (DESIGN 1.3 calibration).
       w.stencils.compliance.push_back(float(r.areaSum / double(desc.material.bendingStiffness)));
       w.stencils.lambdaX.push_back(0.0f);
@@ -259,13 +267,14 @@ static void bake(WorldState& w) {
     const Colouring ce = colourConstraints(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written);
     permute(w.edges.particles, ce.order);
     permute(w.edges.restLength, ce.order);
-    permute(w.edges.compliance, ce.order);
-    permute(w.edges.lambda, ce.order);
+    if (w.edges.compliant()) {
+      permute(w.edges.compliance, ce.order);
+      permute(w.edges.lambda, ce.order);
+    }
     w.stretchSweep = toRanges(ce);
     const Colouring cs = colourConstraints(std::span<const std::array<uint32_t, 4>>(w.stencils.particles), written);
     permute(w.stencils.particles, cs.order);
     permute(w.stencils.K, cs.order);
-    permute(w.stencils.areaSum, cs.order);
     permute(w.stencils.compliance, cs.order);
     permute(w.stencils.lambdaX, cs.order);
     permute(w.stencils.lambdaY, cs.order);

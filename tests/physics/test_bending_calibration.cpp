@@ -53,7 +53,7 @@ double interiorEnergyDensity(double R, bool axisAlongZ) {
     const Vec3d v = bendingVector<double>({double(K[0]), double(K[1]), double(K[2]), double(K[3])}, x[q[0]], x[q[1]],
                                           x[q[2]], x[q[3]]);
     energy += v.squaredNorm() / (2.0 * double(st.stencils.compliance[k]));
-    area += double(st.stencils.areaSum[k]) / 3.0;
+    area += double(st.stencils.compliance[k]) * double(s.material.bendingStiffness) / 3.0;  // alpha_b = (A0 + A1) / B
   }
   REQUIRE(area > 0);
   return energy / area;
