@@ -27,6 +27,7 @@ add_library(crease_engine
   systems/colouring_system.cpp
   systems/tether_system.cpp
   systems/jacobi_system.cpp
+  systems/plasticity_system.cpp
   systems/sweep_avx2.cpp
   systems/diagnostics.cpp
   systems/intersection_check.cpp

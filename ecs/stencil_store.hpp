@@ -22,6 +22,18 @@ struct StencilStore {
   std::vector<float> compliance;                   // alpha_b = (A0 + A1) / B_eff, m/N
   std::vector<float> lambdaX, lambdaY, lambdaZ;    // XPBD multiplier of the vector constraint
 
+  // Rest state: only when some sheet has plasticity, damage or a rest mesh that is not flat
+  // (DESIGN 1.4); empty otherwise, and then every rest vector is zero.
+  std::vector<Vec3f> restVector;        // r_p in the bisector frame (t, m, t x m), m
+  std::vector<float> hingeHeight;       // d = (A0 + A1) / |e0| of the rest triangles, m
+  std::vector<float> plasticCurvature;  // k_p, 1/m (starts at the rest mesh's own curvature)
+  std::vector<float> plasticIncrement;  // |dk_p| of the last substep, 1/m (plasticity -> damage)
+  std::vector<float> damage;            // delta >= 0, never decreases
+  std::vector<float> baseCompliance;    // alpha_b at delta = 0, m/N
+  std::vector<uint32_t> sheet;          // owning sheet (the plastic systems run per sheet)
+
+  bool hasRestState() const { return !restVector.empty(); }
+
   size_t size() const { return particles.size(); }
   void reserve(size_t n) {
     particles.reserve(n);

@@ -70,6 +70,51 @@ inline T dihedralAngle(const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x
   return std::atan2(n0.cross(n1).dot(t), n0.dot(n1));
 }
 
+// The stencil's bisector frame (DESIGN 1.3): hinge direction t, the bisector normal
+// m = cos(theta/2) n0 + sin(theta/2) (t x n0) (triangle 0's unit normal turned half the
+// signed dihedral angle toward triangle 1's), and b = t x m. Defined at theta = 0 and at
+// +-pi, unchanged by rigid motion of the stencil. theta is unwrapped to lie within pi of
+// `reference` (the hinge's rest angle): a fold pressed to flat and a hair beyond keeps its
+// frame instead of flipping with atan2's branch cut.
+template <class T>
+struct BisectorFrame {
+  Vec3T<T> t, m, b;
+  T theta;  // signed dihedral angle, rad
+};
+
+template <class T>
+inline BisectorFrame<T> bisectorFrame(const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x2, const Vec3T<T>& x3,
+                                      T reference = T(0)) {
+  BisectorFrame<T> f;
+  const Vec3T<T> e0 = x1 - x0;
+  f.t = e0.normalized();
+  const Vec3T<T> n0 = e0.cross(x2 - x0).normalized();
+  const Vec3T<T> n1 = (x3 - x0).cross(e0).normalized();
+  f.theta = std::atan2(n0.cross(n1).dot(f.t), n0.dot(n1));
+  const T pi = T(3.14159265358979323846);
+  if (f.theta - reference > pi) f.theta -= 2 * pi;
+  if (f.theta - reference < -pi) f.theta += 2 * pi;
+  f.m = std::cos(f.theta / 2) * n0 + std::sin(f.theta / 2) * f.t.cross(n0);
+  f.b = f.t.cross(f.m);
+  return f;
+}
+
+// Rest vector r_p of a stencil whose rest hinge is folded to the dihedral angle thetaP,
+// in bisector-frame coordinates (r . t, r . m, r . b): v of the rest stencil with x3 turned
+// about the hinge until the dihedral angle is thetaP. For an isometric hinge only the m
+// component is non-zero: the correction it drives applies no torque.
+template <class T>
+inline Vec3T<T> foldedRestVector(const std::array<T, 4>& K, const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x2,
+                                 const Vec3T<T>& x3, T thetaP) {
+  const BisectorFrame<T> rest = bisectorFrame<T>(x0, x1, x2, x3);
+  // Turning x3 about t by phi changes the dihedral angle by phi (n1 turns with x3).
+  const Eigen::AngleAxis<T> turn(thetaP - rest.theta, rest.t);
+  const Vec3T<T> y3 = x0 + turn * (x3 - x0);
+  const BisectorFrame<T> f = bisectorFrame<T>(x0, x1, x2, y3);
+  const Vec3T<T> v = bendingVector<T>(K, x0, x1, x2, y3);
+  return {v.dot(f.t), v.dot(f.m), v.dot(f.b)};
+}
+
 // One XPBD projection of the vector constraint C = v(x) - r on positions x0..x3 (each
 // pointing at three coordinates), in place. The gradient is constant (grad_i C = K_i I),
 // so the denominator is the same scalar for all three components. lambda (three values)

@@ -20,6 +20,28 @@ inline void solveBending(StencilStore& ss, ParticleStore& ps, size_t begin, size
   }
 }
 
+// Sweep with a rest state (DESIGN 1.3): C = v(x) - F_m(x) r_p, the rest vector turned into
+// the bisector frame of the current positions, held fixed during the projection.
+inline void solveBendingWithRest(StencilStore& ss, ParticleStore& ps, size_t begin, size_t end, float invH2) {
+  Vec4f* p = ps.predicted.data();
+  for (size_t s = begin; s < end; ++s) {
+    const auto [i0, i1, i2, i3] = ss.particles[s];
+    const Vec3f& rp = ss.restVector[s];
+    float r[3] = {0.0f, 0.0f, 0.0f};
+    if (rp.x() != 0.0f || rp.y() != 0.0f || rp.z() != 0.0f) {
+      const BisectorFrame<float> f =
+          bisectorFrame<float>(ps.p(i0), ps.p(i1), ps.p(i2), ps.p(i3), ss.plasticCurvature[s] * ss.hingeHeight[s]);
+      const Vec3f world = rp.x() * f.t + rp.y() * f.m + rp.z() * f.b;
+      r[0] = world.x(), r[1] = world.y(), r[2] = world.z();
+    }
+    const float w[4] = {p[i0][3], p[i1][3], p[i2][3], p[i3][3]};
+    float lambda[3] = {ss.lambdaX[s], ss.lambdaY[s], ss.lambdaZ[s]};
+    projectBending<float>(p[i0].data(), p[i1].data(), p[i2].data(), p[i3].data(), ss.K[s].data(), w, r,
+                          ss.compliance[s] * invH2, lambda);
+    ss.lambdaX[s] = lambda[0], ss.lambdaY[s] = lambda[1], ss.lambdaZ[s] = lambda[2];
+  }
+}
+
 // The same sweep eight stencils at a time with AVX2, bit-identical to solveBending.
 // Only call where cpuHasAvx2() (systems/simd.hpp).
 void solveBendingAvx2(StencilStore& ss, ParticleStore& ps, size_t begin, size_t end, float invH2);

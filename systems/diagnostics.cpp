@@ -15,6 +15,21 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
   const ParticleStore& ps = w.particles;
   const uint32_t begin = sheet.particleBegin, end = sheet.particleBegin + sheet.particleCount;
   auto mine = [&](uint32_t i) { return i >= begin && i < end; };
+  double mass = 0;
+  Vec3d centre = Vec3d::Zero(), momentum = Vec3d::Zero(), moment = Vec3d::Zero();
+  for (uint32_t i = begin; i < end; ++i) {
+    if (ps.inverseMass(i) <= 0) continue;
+    const double mi = 1.0 / double(ps.inverseMass(i));
+    const Vec3d x = ps.position[i].cast<double>(), v = ps.velocity[i].cast<double>();
+    mass += mi;
+    centre += mi * x;
+    momentum += mi * v;
+    moment += mi * x.cross(v);
+  }
+  if (mass > 0) {  // L about the centre of mass = sum m x x v - c x P
+    const Vec3d l = moment - (centre / mass).cross(momentum);
+    m.angularMomentum = {float(l.x()), float(l.y()), float(l.z())};
+  }
   for (uint32_t i = begin; i < end; ++i) {
     if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite()) m.finite = false;
     m.maxDrop = std::max(m.maxDrop, double(ps.rest[i].y()) - double(ps.position[i].y()));
@@ -38,11 +53,22 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     const auto [i0, i1, i2, i3] = w.stencils.particles[s];
     if (!mine(i0)) continue;
     const auto& k = w.stencils.K[s];
-    const Vec3d v = bendingVector<double>({double(k[0]), double(k[1]), double(k[2]), double(k[3])}, ps.position[i0].cast<double>(),
-                                          ps.position[i1].cast<double>(), ps.position[i2].cast<double>(),
-                                          ps.position[i3].cast<double>());
-    // k_b E = |C|^2 / (2 alpha_b) with C = v (flat rest state).
-    m.bendingEnergy += v.squaredNorm() / (2.0 * double(w.stencils.compliance[s]));
+    const Vec3d x0 = ps.position[i0].cast<double>(), x1 = ps.position[i1].cast<double>();
+    const Vec3d x2 = ps.position[i2].cast<double>(), x3 = ps.position[i3].cast<double>();
+    Vec3d c = bendingVector<double>({double(k[0]), double(k[1]), double(k[2]), double(k[3])}, x0, x1, x2, x3);
+    if (w.stencils.hasRestState()) {
+      const Vec3d rp = w.stencils.restVector[s].cast<double>();
+      if (rp.squaredNorm() > 0) {
+        const BisectorFrame<double> f = bisectorFrame<double>(
+            x0, x1, x2, x3, double(w.stencils.plasticCurvature[s]) * double(w.stencils.hingeHeight[s]));
+        c -= rp.x() * f.t + rp.y() * f.m + rp.z() * f.b;
+      }
+      m.maxPlasticCurvature = std::max(m.maxPlasticCurvature, double(std::abs(w.stencils.plasticCurvature[s] - w.restCurvature[s])));
+      m.maxDamage = std::max(m.maxDamage, double(w.stencils.damage[s]));
+      m.plasticStencils += w.stencils.plasticCurvature[s] != w.restCurvature[s];
+    }
+    // k_b E = |C|^2 / (2 alpha_b) with C = v - F r_p.
+    m.bendingEnergy += c.squaredNorm() / (2.0 * double(w.stencils.compliance[s]));
   }
   return m;
 }

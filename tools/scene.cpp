@@ -131,7 +131,13 @@ void applyOverride(Json& doc, const std::string& assignment, const std::string& 
 Material preset(const Field& f) {
   const std::string name = f.string();
   if (name == "paper80") return Material{};  // 80 g/m^2 office paper (DESIGN 1.6)
-  f.fail("unknown material preset '" + name + "' (known: paper80)");
+  if (name == "letter_paper_crumple") {      // Narain, Pfaff, O'Brien 2013's crumpling paper
+    Material m;
+    m.yieldCurvature = 200.0f;
+    m.weakening = 2.0f;
+    return m;
+  }
+  f.fail("unknown material preset '" + name + "' (known: paper80, letter_paper_crumple)");
 }
 
 Material parseMaterial(const Field& f) {
@@ -180,7 +186,9 @@ uint32_t systemFlag(const Field& f) {
   if (s == "stretch") return kSystemStretch;
   if (s == "bend") return kSystemBend;
   if (s == "box_collision") return kSystemBoxCollision;
-  if (s == "plasticity" || s == "damage" || s == "self_collision")
+  if (s == "plasticity") return kSystemPlasticity;
+  if (s == "damage") return kSystemDamage;
+  if (s == "self_collision")
     f.fail("system '" + s + "' is not available in this version of Crease yet");
   f.fail("unknown system '" + s + "' (known: stretch, bend, plasticity, damage, box_collision, self_collision)");
 }

@@ -33,6 +33,27 @@ void writeObj(const fs::path& file, const std::vector<Vec3>& x, const std::vecto
   writeFileAtomically(file, s.str());
 }
 
+// The boxes where their keyframes put them at time t (for pictures).
+std::vector<RenderBox> boxesAt(const Scene& scene, double t) {
+  std::vector<RenderBox> boxes;
+  for (const BoxDesc& b : scene.boxes) {
+    Vec3 o{};
+    const auto& keys = b.keys;
+    if (!keys.empty()) {
+      size_t k = 0;
+      while (k + 1 < keys.size() && keys[k + 1].time <= t) ++k;
+      o = keys[k].offset;
+      if (k + 1 < keys.size() && t > keys[k].time) {
+        const float u = float((t - keys[k].time) / (keys[k + 1].time - keys[k].time));
+        o = {o.x + u * (keys[k + 1].offset.x - o.x), o.y + u * (keys[k + 1].offset.y - o.y),
+             o.z + u * (keys[k + 1].offset.z - o.z)};
+      }
+    }
+    boxes.push_back({{b.min.x + o.x, b.min.y + o.y, b.min.z + o.z}, {b.max.x + o.x, b.max.y + o.y, b.max.z + o.z}});
+  }
+  return boxes;
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -71,7 +92,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   world.copyTriangles(sheet, triangles);
   if (options.out) {
     fs::create_directories(*options.out);
-    if (options.writeObj) fs::create_directories(*options.out / "frames");
+    if (options.writeObj || options.pngEvery > 0) fs::create_directories(*options.out / "frames");
   }
 
   std::vector<double> stepMs;
@@ -97,17 +118,28 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
       std::snprintf(name, sizeof name, "frame_%05lld.obj", static_cast<long long>(k + 1));
       writeObj(*options.out / "frames" / name, positions, triangles);
     }
+    if (options.pngEvery > 0 && (k + 1) % options.pngEvery == 0) {
+      world.copyPositions(sheet, positions);
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%05lld.png", static_cast<long long>(k + 1));
+      if (!renderPng(*options.out / "frames" / name, positions, triangles, boxesAt(scene, world.time())))
+        throw SceneError((*options.out / "frames" / name).string() + ": cannot write");
+    }
     if (options.progress) options.progress(k + 1, scene.steps);
   }
   m.msPerStep = median(stepMs);
   const SheetMeasures end = world.measure(sheet);
   m.finite = m.finite && end.finite;
   m.maxEdgeStrain = end.maxEdgeStrain;
+  m.angularMomentum = end.angularMomentum;
   m.rmsEdgeStrain = end.rmsEdgeStrain;
   m.bendingEnergy = end.bendingEnergy;
   m.kineticEnergy = end.kineticEnergy;
   m.maxSpeed = end.maxSpeed;
   m.maxDrop = std::max(0.0, end.maxDrop);
+  m.maxPlasticCurvature = end.maxPlasticCurvature;
+  m.maxDamage = end.maxDamage;
+  m.plasticStencils = end.plasticStencils;
   if (scene.foldLine && m.finite) {
     m.foldAngleDeg = world.foldAngleDeg(sheet, *scene.foldLine);
     m.maxFoldAngleDeg = maxFold;
@@ -118,19 +150,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   if (options.out) {
     if (options.writePng) {
       world.copyPositions(sheet, positions);
-      std::vector<RenderBox> boxes;
-      for (const BoxDesc& b : scene.boxes) boxes.push_back({b.min, b.max});
-      // Boxes where they are at the end of the run.
-      for (size_t b = 0; b < boxes.size(); ++b)
-        if (!scene.boxes[b].keys.empty()) {
-          const Keyframe& last = scene.boxes[b].keys.back();
-          const bool after = world.time() >= last.time;
-          if (after) {
-            boxes[b].min = {boxes[b].min.x + last.offset.x, boxes[b].min.y + last.offset.y, boxes[b].min.z + last.offset.z};
-            boxes[b].max = {boxes[b].max.x + last.offset.x, boxes[b].max.y + last.offset.y, boxes[b].max.z + last.offset.z};
-          }
-        }
-      if (!renderPng(*options.out / "final.png", positions, triangles, boxes))
+      if (!renderPng(*options.out / "final.png", positions, triangles, boxesAt(scene, world.time())))
         throw SceneError((*options.out / "final.png").string() + ": cannot write");
     }
     writeFileAtomically(*options.out / "metrics.json", metricsToJson(m));
@@ -158,11 +178,15 @@ std::string metricsToJson(const Metrics& m) {
   j["bending_energy"] = number(m.bendingEnergy);
   j["kinetic_energy_j"] = number(m.kineticEnergy);
   j["max_speed_m_per_s"] = number(m.maxSpeed);
+  j["angular_momentum"] = {m.angularMomentum.x, m.angularMomentum.y, m.angularMomentum.z};
   j["fold_angle_deg"] = m.foldAngleDeg ? number(*m.foldAngleDeg) : nullptr;
   j["max_fold_angle_deg"] = m.maxFoldAngleDeg ? number(*m.maxFoldAngleDeg) : nullptr;
   j["self_intersections"] = m.selfIntersections;
   j["max_self_intersections"] = m.maxSelfIntersections;
   j["max_drop_m"] = number(m.maxDrop);
+  j["max_plastic_curvature"] = number(m.maxPlasticCurvature);
+  j["max_damage"] = number(m.maxDamage);
+  j["plastic_stencils"] = m.plasticStencils;
   j["state_hash"] = hashToHex(m.stateHash);
   if (!m.error.empty()) j["error"] = m.error;
   return j.dump(2) + "\n";

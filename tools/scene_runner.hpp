@@ -16,6 +16,7 @@ struct RunOptions {
   std::optional<std::filesystem::path> out;  // where metrics.json (and frames, picture) go
   bool writeObj = false;                 // a frame per step under out/frames
   bool writePng = false;                 // out/final.png
+  int64_t pngEvery = 0;                  // also out/frames/frame_NNNNN.png every this many steps (0: none)
   std::function<void(int64_t step, int64_t steps)> progress;
 };
 
@@ -26,9 +27,12 @@ struct Metrics {
   int64_t steps = 0;         // steps taken
   double msPerStep = 0;      // median over steps of World::step alone
   bool finite = true;
+  Vec3 angularMomentum;
   double maxEdgeStrain = 0, rmsEdgeStrain = 0, bendingEnergy = 0, kineticEnergy = 0, maxSpeed = 0, maxDrop = 0;
   std::optional<double> foldAngleDeg, maxFoldAngleDeg;
   int64_t selfIntersections = 0, maxSelfIntersections = 0;
+  double maxPlasticCurvature = 0, maxDamage = 0;
+  int64_t plasticStencils = 0;
   uint64_t stateHash = 0;
   std::string error;  // why the run stopped early (non-finite state), empty otherwise
 };

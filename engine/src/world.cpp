@@ -76,6 +76,32 @@ SweepRanges toRanges(const Colouring& c) { return {c.colourStart, c.colours, c.h
 
 }  // namespace
 
+// Rest state of stencil s from the rest positions (DESIGN 1.4): k_p is the rest mesh's own
+// curvature and r_p its bending vector in its bisector frame (both zero on a flat sheet).
+// Creates the rest-state arrays on first use; sheet = -1 means the stencil's sheet is the one
+// whose particles it uses.
+static void addRestState(WorldState& w, size_t s, uint32_t sheet) {
+  StencilStore& ss = w.stencils;
+  const auto& q = ss.particles[s];
+  if (sheet == uint32_t(-1))
+    for (uint32_t k = 0; k < w.sheets.size(); ++k)
+      if (q[0] >= w.sheets[k].particleBegin && q[0] < w.sheets[k].particleBegin + w.sheets[k].particleCount) sheet = k;
+  const Vec3d x0 = w.particles.rest[q[0]].cast<double>(), x1 = w.particles.rest[q[1]].cast<double>();
+  const Vec3d x2 = w.particles.rest[q[2]].cast<double>(), x3 = w.particles.rest[q[3]].cast<double>();
+  const BendingRest<double> r = bendingRest<double>(x0, x1, x2, x3);
+  const BisectorFrame<double> f = bisectorFrame<double>(x0, x1, x2, x3);
+  const Vec3d v = bendingVector<double>(r.K, x0, x1, x2, x3);
+  const double d = r.areaSum / r.hingeLength;
+  ss.restVector.push_back(Vec3d(v.dot(f.t), v.dot(f.m), v.dot(f.b)).cast<float>());
+  ss.hingeHeight.push_back(float(d));
+  ss.plasticCurvature.push_back(float(f.theta / d));
+  ss.plasticIncrement.push_back(0.0f);
+  ss.damage.push_back(0.0f);
+  ss.baseCompliance.push_back(ss.compliance[s]);
+  ss.sheet.push_back(sheet);
+  w.restCurvature.push_back(float(f.theta / d));
+}
+
 World::World() : state_(std::make_unique<WorldState>()) {}
 World::~World() = default;
 
@@ -115,7 +141,8 @@ Status World::setMaxParticles(size_t limit) {
 Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   WorldState& w = *state_;
   if (Status s = checkMaterial(desc.material); !s.ok()) return s;
-  if (desc.systems & ~uint32_t(kSystemStretch | kSystemBend | kSystemBoxCollision)) return invalid("unknown system flag");
+  if (desc.systems & ~uint32_t(kSystemStretch | kSystemBend | kSystemBoxCollision | kSystemPlasticity | kSystemDamage))
+    return invalid("unknown system flag");
   if (desc.positions.size() > w.maxParticles - std::min(w.maxParticles, w.particles.size()))
     return invalid("the sheet's " + std::to_string(desc.positions.size()) + " particles exceed the particle limit of " +
                    std::to_string(w.maxParticles));
@@ -168,9 +195,18 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   }
   topo.edges = {};
   topo.edgeArea = {};
+  const uint32_t sheetIndex = uint32_t(w.sheets.size());
+  const bool plastic = desc.systems & (kSystemPlasticity | kSystemDamage);
   if ((desc.systems & kSystemBend) && desc.material.bendingStiffness > 0) {
     w.stencils.reserve(w.stencils.size() + topo.stencils.size());
     auto restD = [&](uint32_t i) { return toF(desc.positions[i]).cast<double>().eval(); };
+    // A rest mesh that is not flat keeps its shape: its rest angles start the rest state.
+    bool curved = false;
+    for (const auto& st : topo.stencils)
+      curved |= std::abs(dihedralAngle<double>(restD(st[0]), restD(st[1]), restD(st[2]), restD(st[3]))) > 1e-6;
+    if ((plastic || curved) && !w.stencils.hasRestState()) {
+      for (size_t s = 0; s < w.stencils.size(); ++s) addRestState(w, s, uint32_t(-1));
+    }
     for (const auto& st : topo.stencils) {
       const BendingRest<double> r = bendingRest<double>(restD(st[0]), restD(st[1]), restD(st[2]), restD(st[3]));
       w.stencils.particles.push_back({base + st[0], base + st[1], base + st[2], base + st[3]});
@@ -180,8 +216,13 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
       w.stencils.lambdaX.push_back(0.0f);
       w.stencils.lambdaY.push_back(0.0f);
       w.stencils.lambdaZ.push_back(0.0f);
+      if (w.stencils.hasRestState() || plastic || curved) addRestState(w, w.stencils.size() - 1, sheetIndex);
     }
   }
+  w.plasticMaterials.push_back({desc.material.yieldCurvature, desc.material.weakening,
+                                bool(desc.systems & kSystemPlasticity), bool(desc.systems & kSystemDamage)});
+  w.anyPlasticity |= bool(desc.systems & kSystemPlasticity);
+  w.anyDamage |= bool(desc.systems & kSystemDamage);
   w.sheets.push_back(std::move(sheet));
   w.needsBake = true;
   if (id) *id = SheetId{uint32_t(w.sheets.size() - 1), 0};
@@ -279,6 +320,16 @@ static void bake(WorldState& w) {
     permute(w.stencils.lambdaX, cs.order);
     permute(w.stencils.lambdaY, cs.order);
     permute(w.stencils.lambdaZ, cs.order);
+    if (w.stencils.hasRestState()) {
+      permute(w.stencils.restVector, cs.order);
+      permute(w.stencils.hingeHeight, cs.order);
+      permute(w.stencils.plasticCurvature, cs.order);
+      permute(w.stencils.plasticIncrement, cs.order);
+      permute(w.stencils.damage, cs.order);
+      permute(w.stencils.baseCompliance, cs.order);
+      permute(w.stencils.sheet, cs.order);
+      permute(w.restCurvature, cs.order);
+    }
     w.bendSweep = toRanges(cs);
   } else {
     w.stretchSweep = serialRanges(w.edges.size());
@@ -386,7 +437,9 @@ static void substep(WorldState& w, float h) {
         solveStretch(w.edges, ps, b, e, invH2);
     });
     sweep(w, w.bendSweep, [&](size_t b, size_t e, bool independent) {
-      if (independent && w.useAvx2)
+      if (w.stencils.hasRestState())
+        solveBendingWithRest(w.stencils, ps, b, e, invH2);
+      else if (independent && w.useAvx2)
         solveBendingAvx2(w.stencils, ps, b, e, invH2);
       else
         solveBending(w.stencils, ps, b, e, invH2);
@@ -396,6 +449,13 @@ static void substep(WorldState& w, float h) {
 
   // 5. Update velocities and positions.
   forRange(w, ps.size(), [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });
+
+  // 6. Plasticity, then damage.
+  if (w.anyPlasticity)
+    forRange(w, w.stencils.size(),
+             [&](size_t b, size_t e) { applyPlasticity(w.stencils, ps, w.plasticMaterials, b, e); });
+  if (w.anyDamage)
+    forRange(w, w.stencils.size(), [&](size_t b, size_t e) { applyDamage(w.stencils, w.plasticMaterials, b, e); });
   w.time = tEnd;
 }
 

@@ -17,6 +17,7 @@
 #include "systems/colouring_system.hpp"
 #include "systems/jacobi_system.hpp"
 #include "systems/kinematics_system.hpp"
+#include "systems/plasticity_system.hpp"
 
 namespace crease {
 
@@ -53,6 +54,9 @@ class WorldState {
   std::vector<BoxState> boxes;      // current box state, index-aligned with boxRecords
   std::vector<HandleState> handles;
   std::vector<BoxContact> contacts; // rebuilt every substep
+  std::vector<PlasticMaterial> plasticMaterials;  // per sheet
+  std::vector<float> restCurvature;  // k_p at creation, per stencil (with the rest state only), 1/m
+  bool anyPlasticity = false, anyDamage = false;
 
   Vec3f gravity{0.0f, -9.81f, 0.0f};
   SolverSettings solver;

@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   int threads = 1;
   size_t maxParticles = crease::kDefaultMaxParticles;
   bool obj = false, png = false, quiet = false;
+  int64_t pngEvery = 0;
 
   auto addSceneOptions = [&](CLI::App* c) {
     c->add_option("scene", sceneFile, "scene file (JSON)")->required();
@@ -45,6 +46,8 @@ int main(int argc, char** argv) {
   run->add_option("--threads", threads, "worker threads (0 = all hardware threads)")->check(CLI::NonNegativeNumber);
   run->add_flag("--obj", obj, "write every step as DIR/frames/frame_NNNNN.obj");
   run->add_flag("--png", png, "write a picture of the final state as DIR/final.png");
+  run->add_option("--png-every", pngEvery, "also write a picture every N steps as DIR/frames/frame_NNNNN.png")
+      ->check(CLI::PositiveNumber);
   run->add_flag("--quiet", quiet, "no progress output");
   CLI::App* info = app.add_subcommand("info", "print mesh, constraint and colour counts and the systems switched on");
   addSceneOptions(info);
@@ -90,6 +93,7 @@ int main(int argc, char** argv) {
     options.out = outDir.empty() ? std::filesystem::path("out") / scene.name : std::filesystem::path(outDir);
     options.writeObj = obj;
     options.writePng = png;
+    options.pngEvery = pngEvery;
     const bool showProgress = !quiet && isatty(STDERR_FILENO);
     if (showProgress)
       options.progress = [&](int64_t k, int64_t n) {

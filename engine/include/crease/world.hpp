@@ -18,6 +18,8 @@ enum SystemFlags : uint32_t {
   kSystemStretch = 1u << 0,
   kSystemBend = 1u << 1,
   kSystemBoxCollision = 1u << 2,
+  kSystemPlasticity = 1u << 3,  // curvature yield moves bending strain into a stored rest angle
+  kSystemDamage = 1u << 4,      // plastic events weaken the hinge: B_eff = B / (1 + gamma delta)
 };
 
 enum class SolverMethod {
@@ -85,6 +87,10 @@ struct SheetMeasures {
   double kineticEnergy = 0;    // J
   double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
   double maxSpeed = 0;         // m/s
+  Vec3 angularMomentum;        // about the sheet's centre of mass (free particles), kg m^2/s
+  double maxPlasticCurvature = 0;  // max |k_p - k_rest|, 1/m
+  double maxDamage = 0;            // max delta
+  int64_t plasticStencils = 0;     // stencils that have yielded
   bool finite = true;
 };
 
