@@ -28,6 +28,7 @@ add_library(crease_engine
   systems/tether_system.cpp
   systems/jacobi_system.cpp
   systems/plasticity_system.cpp
+  systems/self_collision_system.cpp
   systems/sweep_avx2.cpp
   systems/diagnostics.cpp
   systems/intersection_check.cpp

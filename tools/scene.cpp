@@ -188,8 +188,7 @@ uint32_t systemFlag(const Field& f) {
   if (s == "box_collision") return kSystemBoxCollision;
   if (s == "plasticity") return kSystemPlasticity;
   if (s == "damage") return kSystemDamage;
-  if (s == "self_collision")
-    f.fail("system '" + s + "' is not available in this version of Crease yet");
+  if (s == "self_collision") return kSystemSelfCollision;
   f.fail("unknown system '" + s + "' (known: stretch, bend, plasticity, damage, box_collision, self_collision)");
 }
 

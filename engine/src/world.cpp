@@ -141,7 +141,8 @@ Status World::setMaxParticles(size_t limit) {
 Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   WorldState& w = *state_;
   if (Status s = checkMaterial(desc.material); !s.ok()) return s;
-  if (desc.systems & ~uint32_t(kSystemStretch | kSystemBend | kSystemBoxCollision | kSystemPlasticity | kSystemDamage))
+  if (desc.systems & ~uint32_t(kSystemStretch | kSystemBend | kSystemBoxCollision | kSystemPlasticity | kSystemDamage |
+                               kSystemSelfCollision))
     return invalid("unknown system flag");
   if (desc.positions.size() > w.maxParticles - std::min(w.maxParticles, w.particles.size()))
     return invalid("the sheet's " + std::to_string(desc.positions.size()) + " particles exceed the particle limit of " +
@@ -223,6 +224,12 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
                                 bool(desc.systems & kSystemPlasticity), bool(desc.systems & kSystemDamage)});
   w.anyPlasticity |= bool(desc.systems & kSystemPlasticity);
   w.anyDamage |= bool(desc.systems & kSystemDamage);
+  if (desc.systems & kSystemSelfCollision) {
+    std::vector<std::array<uint32_t, 3>> global(desc.triangles.size());
+    for (size_t f = 0; f < global.size(); ++f)
+      for (int k = 0; k < 3; ++k) global[f][k] = base + desc.triangles[f][k];
+    sheet.neighbours = buildVertexNeighbours(global, base, base + sheet.particleCount);
+  }
   w.sheets.push_back(std::move(sheet));
   w.needsBake = true;
   if (id) *id = SheetId{uint32_t(w.sheets.size() - 1), 0};
@@ -413,6 +420,17 @@ static void substep(WorldState& w, float h) {
         findBoxContacts(ps, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
                         s.material.collisionThickness, 0.5f * s.material.thickness, w.contacts);
 
+  w.selfContacts.clear();
+  for (const SheetRecord& s : w.sheets)
+    if (s.systems & kSystemSelfCollision) {
+      std::vector<std::array<uint32_t, 3>>& tris = w.selfTriangles;
+      tris.resize(s.triangles.size());
+      for (size_t f = 0; f < tris.size(); ++f)
+        for (int k = 0; k < 3; ++k) tris[f][k] = s.particleBegin + s.triangles[f][k];
+      findSelfContacts(ps, tris, s.neighbours, s.particleBegin, s.particleBegin + s.particleCount,
+                       s.material.collisionThickness, w.selfContacts);
+    }
+
   // 4. Solve: stretch colours, bend colours, contacts; multipliers start at zero.
   std::fill(w.edges.lambda.begin(), w.edges.lambda.end(), 0.0f);
   std::fill(w.stencils.lambdaX.begin(), w.stencils.lambdaX.end(), 0.0f);
@@ -427,6 +445,7 @@ static void substep(WorldState& w, float h) {
       forRange(w, ps.size(), [&](size_t b, size_t e) { jacobiApply(ps, w.stretchAdjacency, delta, b, e, omega); });
       forRange(w, w.stencils.size(), [&](size_t b, size_t e) { jacobiBendCorrections(w.stencils, ps, b, e, invH2, delta); });
       forRange(w, ps.size(), [&](size_t b, size_t e) { jacobiApply(ps, w.bendAdjacency, delta, b, e, omega); });
+      if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
       if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
       continue;
     }
@@ -444,6 +463,7 @@ static void substep(WorldState& w, float h) {
       else
         solveBending(w.stencils, ps, b, e, invH2);
     });
+    if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
     if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
   }
 

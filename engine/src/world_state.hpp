@@ -18,11 +18,13 @@
 #include "systems/jacobi_system.hpp"
 #include "systems/kinematics_system.hpp"
 #include "systems/plasticity_system.hpp"
+#include "systems/self_collision_system.hpp"
 
 namespace crease {
 
 struct SheetRecord {
   uint32_t particleBegin = 0, particleCount = 0;
+  VertexNeighbours neighbours;  // with self-collision only
   std::vector<std::array<uint32_t, 3>> triangles;  // local indices, as given
   Material material;
   uint32_t systems = 0;
@@ -54,6 +56,8 @@ class WorldState {
   std::vector<BoxState> boxes;      // current box state, index-aligned with boxRecords
   std::vector<HandleState> handles;
   std::vector<BoxContact> contacts; // rebuilt every substep
+  std::vector<SelfContact> selfContacts;  // rebuilt every substep
+  std::vector<std::array<uint32_t, 3>> selfTriangles;  // scratch: a sheet's triangles in global indices
   std::vector<PlasticMaterial> plasticMaterials;  // per sheet
   std::vector<float> restCurvature;  // k_p at creation, per stencil (with the rest state only), 1/m
   bool anyPlasticity = false, anyDamage = false;

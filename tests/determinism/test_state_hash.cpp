@@ -7,7 +7,7 @@
 using namespace crease;
 
 TEST_CASE("determinism: the same scene run twice gives the same state_hash", "[determinism]") {
-  for (const char* scene : {"hang.json", "drape.json", "cantilever.json"}) {
+  for (const char* scene : {"hang.json", "drape.json", "cantilever.json", "seed_fold.json"}) {
     INFO(scene);
     const Metrics a = test::runSceneFile(scene, {"duration=0.5"});
     const Metrics b = test::runSceneFile(scene, {"duration=0.5"});

@@ -109,12 +109,21 @@ TEST_CASE("damage: never decreases and sets B_eff = B / (1 + gamma delta) on eve
 
 namespace {
 
-// The seed experiment run to its end: a sheet with a plastic diagonal fold.
+// The seed experiment run to its end, then unloaded: boxes and gravity gone, the sheet
+// relaxes (damped) to the shape its plastic fold gives it.
 std::unique_ptr<World> foldedSheet(SheetId* id) {
   const Scene scene = loadScene(test::scenePath("seed_fold.json"));
   auto world = std::make_unique<World>();
   *id = buildWorld(scene, *world);
   for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world->step(scene.dt).ok());
+  world->state().boxes.clear();
+  world->state().boxRecords.clear();
+  REQUIRE(world->setGravity({0, 0, 0}).ok());
+  SolverSettings relax = scene.solver;
+  relax.damping = 10.0f;
+  REQUIRE(world->setSolver(relax).ok());
+  for (int k = 0; k < 180; ++k) REQUIRE(world->step(scene.dt).ok());
+  REQUIRE(world->setSolver(scene.solver).ok());
   return world;
 }
 
@@ -168,10 +177,7 @@ TEST_CASE("plasticity: a folded sheet moved rigidly keeps its bending energy and
     auto moved = foldedSheet(&other);
     moveRigidly(*moved, rot.cast<float>(), Vec3f(0.4f, 1.0f, -0.2f));
     CHECK(moved->measure(other).bendingEnergy == Approx(energy).epsilon(1e-4));
-    // Left alone (no gravity, no boxes, handles long released), it keeps its fold.
-    moved->setGravity({0, 0, 0});
-    moved->state().boxes.clear();
-    moved->state().boxRecords.clear();
+    // Left alone (no load: no gravity, no boxes, handles long released), it keeps its fold.
     for (int k = 0; k < 60; ++k) REQUIRE(moved->step(1.0f / 60.0f).ok());
     CHECK(moved->foldAngleDeg(other, diagonal) == Approx(fold).margin(1.0));
   }
@@ -180,8 +186,7 @@ TEST_CASE("plasticity: a folded sheet moved rigidly keeps its bending energy and
 TEST_CASE("plasticity: a folded sheet in free fall gains no angular momentum and does not spin", "[physics][plasticity]") {
   SheetId id;
   auto world = foldedSheet(&id);
-  world->state().boxes.clear();  // nothing but gravity
-  world->state().boxRecords.clear();
+  REQUIRE(world->setGravity({0, -9.81f, 0}).ok());  // nothing but gravity
   moveRigidly(*world, Eigen::AngleAxisf(0.7f, Vec3f(1, 1, 0).normalized()).toRotationMatrix(), Vec3f(0, 1, 0));
   for (int k = 0; k < 60; ++k) REQUIRE(world->step(1.0f / 60.0f).ok());
   const SheetMeasures m = world->measure(id);

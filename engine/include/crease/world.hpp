@@ -20,6 +20,7 @@ enum SystemFlags : uint32_t {
   kSystemBoxCollision = 1u << 2,
   kSystemPlasticity = 1u << 3,  // curvature yield moves bending strain into a stored rest angle
   kSystemDamage = 1u << 4,      // plastic events weaken the hinge: B_eff = B / (1 + gamma delta)
+  kSystemSelfCollision = 1u << 5,  // layers of the sheet keep the collision thickness apart
 };
 
 enum class SolverMethod {
