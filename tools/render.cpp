@@ -15,11 +15,10 @@
 
 namespace crease {
 
-bool renderPng(const std::filesystem::path& file, const std::vector<Vec3>& positions,
-               const std::vector<std::array<uint32_t, 3>>& triangles, const std::vector<RenderBox>& boxes, int width,
-               int height) {
+Image renderImage(const std::vector<Vec3>& positions, const std::vector<std::array<uint32_t, 3>>& triangles,
+                  const std::vector<RenderBox>& boxes, int width, int height) {
   // Camera: looking down at the x-z plane from the front right, y up on screen.
-  const Vec3f eye = Vec3f(0.55f, 0.8f, 1.0f).normalized();
+  const Vec3f eye = Vec3f(0.9f, 0.45f, 1.0f).normalized();
   const Vec3f right = Vec3f::UnitY().cross(eye).normalized();
   const Vec3f up = eye.cross(right);
   const Vec3f light = Vec3f(0.3f, 1.0f, 0.6f).normalized();
@@ -81,8 +80,11 @@ bool renderPng(const std::filesystem::path& file, const std::vector<Vec3>& posit
       }
   }
 
-  // Box outlines, drawn over everything so a box pressing the sheet does not hide it.
+  // Box outlines, drawn over everything so a box pressing the sheet does not hide it; a box
+  // far larger than the picture (a floor) would only cross it with lines, and is left out.
   for (const RenderBox& box : boxes) {
+    const Vec3f extent(box.max.x - box.min.x, box.max.y - box.min.y, box.max.z - box.min.z);
+    if (extent.maxCoeff() > 2.0f * span) continue;
     Vec3f corner[8];
     for (int k = 0; k < 8; ++k)
       corner[k] = {k & 1 ? box.max.x : box.min.x, k & 2 ? box.max.y : box.min.y, k & 4 ? box.max.z : box.min.z};
@@ -99,6 +101,21 @@ bool renderPng(const std::filesystem::path& file, const std::vector<Vec3>& posit
           out[0] = 200, out[1] = 70, out[2] = 40;
         }
       }
+  }
+  return {width, height, std::move(rgb)};
+}
+
+bool writePng(const std::filesystem::path& file, const std::vector<Image>& panels) {
+  if (panels.empty()) return false;
+  const int height = panels[0].height;
+  int width = 0;
+  for (const Image& p : panels) width += p.width;
+  std::vector<uint8_t> rgb(size_t(width) * height * 3);
+  int x0 = 0;
+  for (const Image& p : panels) {
+    for (int j = 0; j < std::min(height, p.height); ++j)
+      std::copy_n(&p.rgb[size_t(j) * p.width * 3], size_t(p.width) * 3, &rgb[(size_t(j) * width + x0) * 3]);
+    x0 += p.width;
   }
   return stbi_write_png(file.string().c_str(), width, height, 3, rgb.data(), width * 3) != 0;
 }

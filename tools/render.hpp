@@ -14,9 +14,19 @@ struct RenderBox {
   Vec3 min, max;
 };
 
-// Returns false if the file could not be written.
-bool renderPng(const std::filesystem::path& file, const std::vector<Vec3>& positions,
-               const std::vector<std::array<uint32_t, 3>>& triangles, const std::vector<RenderBox>& boxes,
-               int width = 640, int height = 480);
+struct Image {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;  // row-major, 3 bytes a pixel
+};
+
+Image renderImage(const std::vector<Vec3>& positions, const std::vector<std::array<uint32_t, 3>>& triangles,
+                  const std::vector<RenderBox>& boxes, int width = 640, int height = 480);
+// Panels of equal height side by side. Returns false if the file could not be written.
+bool writePng(const std::filesystem::path& file, const std::vector<Image>& panels);
+
+inline bool renderPng(const std::filesystem::path& file, const std::vector<Vec3>& positions,
+                      const std::vector<std::array<uint32_t, 3>>& triangles, const std::vector<RenderBox>& boxes) {
+  return writePng(file, {renderImage(positions, triangles, boxes)});
+}
 
 }  // namespace crease

@@ -95,6 +95,8 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     if (options.writeObj || options.pngEvery > 0) fs::create_directories(*options.out / "frames");
   }
 
+  std::vector<Image> strip;
+  size_t nextPanel = 0;
   std::vector<double> stepMs;
   stepMs.reserve(size_t(scene.steps));
   double maxFold = -1;
@@ -125,6 +127,12 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
       if (!renderPng(*options.out / "frames" / name, positions, triangles, boxesAt(scene, world.time())))
         throw SceneError((*options.out / "frames" / name).string() + ": cannot write");
     }
+    // A panel once the run reaches each requested time (or at the last step).
+    while (nextPanel < options.pngAt.size() && (world.time() >= options.pngAt[nextPanel] - 0.5 * scene.dt || k + 1 == scene.steps)) {
+      world.copyPositions(sheet, positions);
+      strip.push_back(renderImage(positions, triangles, boxesAt(scene, world.time())));
+      ++nextPanel;
+    }
     if (options.progress) options.progress(k + 1, scene.steps);
   }
   m.msPerStep = median(stepMs);
@@ -153,6 +161,8 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
       if (!renderPng(*options.out / "final.png", positions, triangles, boxesAt(scene, world.time())))
         throw SceneError((*options.out / "final.png").string() + ": cannot write");
     }
+    if (!strip.empty() && !writePng(*options.out / "strip.png", strip))
+      throw SceneError((*options.out / "strip.png").string() + ": cannot write");
     writeFileAtomically(*options.out / "metrics.json", metricsToJson(m));
   }
   return m;

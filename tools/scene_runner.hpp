@@ -17,6 +17,7 @@ struct RunOptions {
   bool writeObj = false;                 // a frame per step under out/frames
   bool writePng = false;                 // out/final.png
   int64_t pngEvery = 0;                  // also out/frames/frame_NNNNN.png every this many steps (0: none)
+  std::vector<double> pngAt;             // times (s) pictured side by side in out/strip.png
   std::function<void(int64_t step, int64_t steps)> progress;
 };
 

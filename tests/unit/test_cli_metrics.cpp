@@ -30,3 +30,20 @@ TEST_CASE("command line: run writes metrics.json with every DESIGN 3.2 field", "
   CHECK(m["state_hash"].is_string());
   CHECK(std::filesystem::file_size(dir.path / "final.png") > 1000);
 }
+
+TEST_CASE("command line: --png-every writes a numbered series and --png-at a strip", "[unit][cli]") {
+  test::TempDir dir;
+  REQUIRE(test::runCli("run " + test::scenePath("seed_fold.json").string() + " --quiet --out " + dir.path.string() +
+                       " --set duration=0.5 --png-every 10 --png-at 0.1,0.4") == 0);
+  CHECK(std::filesystem::file_size(dir.path / "frames" / "frame_00010.png") > 1000);
+  CHECK(std::filesystem::exists(dir.path / "frames" / "frame_00030.png"));
+  CHECK_FALSE(std::filesystem::exists(dir.path / "frames" / "frame_00031.png"));
+  CHECK(std::filesystem::file_size(dir.path / "strip.png") > 1000);
+  std::ifstream in(dir.path / "metrics.json");
+  const nlohmann::json m = nlohmann::json::parse(in);
+  for (const char* key : {"max_plastic_curvature", "max_damage", "plastic_stencils", "angular_momentum"}) {
+    INFO(key);
+    CHECK(m.contains(key));
+  }
+  CHECK(m["plastic_stencils"].is_number_integer());
+}

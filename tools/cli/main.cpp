@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
   size_t maxParticles = crease::kDefaultMaxParticles;
   bool obj = false, png = false, quiet = false;
   int64_t pngEvery = 0;
+  std::vector<double> pngAt;
 
   auto addSceneOptions = [&](CLI::App* c) {
     c->add_option("scene", sceneFile, "scene file (JSON)")->required();
@@ -48,6 +50,9 @@ int main(int argc, char** argv) {
   run->add_flag("--png", png, "write a picture of the final state as DIR/final.png");
   run->add_option("--png-every", pngEvery, "also write a picture every N steps as DIR/frames/frame_NNNNN.png")
       ->check(CLI::PositiveNumber);
+  run->add_option("--png-at", pngAt, "times (s) to picture side by side in DIR/strip.png, e.g. --png-at 1,1.8,4")
+      ->delimiter(',')
+      ->check(CLI::NonNegativeNumber);
   run->add_flag("--quiet", quiet, "no progress output");
   CLI::App* info = app.add_subcommand("info", "print mesh, constraint and colour counts and the systems switched on");
   addSceneOptions(info);
@@ -94,6 +99,8 @@ int main(int argc, char** argv) {
     options.writeObj = obj;
     options.writePng = png;
     options.pngEvery = pngEvery;
+    options.pngAt = pngAt;
+    std::sort(options.pngAt.begin(), options.pngAt.end());
     const bool showProgress = !quiet && isatty(STDERR_FILENO);
     if (showProgress)
       options.progress = [&](int64_t k, int64_t n) {
