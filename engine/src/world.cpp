@@ -9,6 +9,7 @@
 #include <numbers>
 #include <string>
 #include <thread>
+#include <type_traits>
 
 #include "engine/src/sheet_topology.hpp"
 #include "engine/src/world_state.hpp"
@@ -63,11 +64,15 @@ std::vector<KeyframeF> toKeys(const std::vector<Keyframe>& keys) {
   return out;
 }
 
-template <class Store>
-void permute(std::vector<Store>& field, const std::vector<uint32_t>& order) {
-  std::vector<Store> sorted(field.size());
-  for (size_t k = 0; k < order.size(); ++k) sorted[k] = field[order[k]];
-  field.swap(sorted);
+// Reorders every field of a store the same way: field[k] = old field[order[k]].
+template <class... Fields>
+void permute(const std::vector<uint32_t>& order, Fields&... fields) {
+  auto one = [&](auto& field) {
+    std::remove_reference_t<decltype(field)> sorted(field.size());
+    for (size_t k = 0; k < order.size(); ++k) sorted[k] = field[order[k]];
+    field.swap(sorted);
+  };
+  (one(fields), ...);
 }
 
 SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
@@ -313,30 +318,15 @@ static void bake(WorldState& w) {
   for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
   if (w.solver.method == SolverMethod::kColoredGaussSeidel) {
     const Colouring ce = colourConstraints(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written);
-    permute(w.edges.particles, ce.order);
-    permute(w.edges.restLength, ce.order);
-    if (w.edges.compliant()) {
-      permute(w.edges.compliance, ce.order);
-      permute(w.edges.lambda, ce.order);
-    }
+    StencilStore& ss = w.stencils;
+    permute(ce.order, w.edges.particles, w.edges.restLength);
+    if (w.edges.compliant()) permute(ce.order, w.edges.compliance, w.edges.lambda);
     w.stretchSweep = toRanges(ce);
     const Colouring cs = colourConstraints(std::span<const std::array<uint32_t, 4>>(w.stencils.particles), written);
-    permute(w.stencils.particles, cs.order);
-    permute(w.stencils.K, cs.order);
-    permute(w.stencils.compliance, cs.order);
-    permute(w.stencils.lambdaX, cs.order);
-    permute(w.stencils.lambdaY, cs.order);
-    permute(w.stencils.lambdaZ, cs.order);
-    if (w.stencils.hasRestState()) {
-      permute(w.stencils.restVector, cs.order);
-      permute(w.stencils.hingeHeight, cs.order);
-      permute(w.stencils.plasticCurvature, cs.order);
-      permute(w.stencils.plasticIncrement, cs.order);
-      permute(w.stencils.damage, cs.order);
-      permute(w.stencils.baseCompliance, cs.order);
-      permute(w.stencils.sheet, cs.order);
-      permute(w.restCurvature, cs.order);
-    }
+    permute(cs.order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
+    if (ss.hasRestState())
+      permute(cs.order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
+              ss.baseCompliance, ss.sheet, w.restCurvature);
     w.bendSweep = toRanges(cs);
   } else {
     w.stretchSweep = serialRanges(w.edges.size());

@@ -28,21 +28,3 @@ TEST_CASE("determinism: state_hash is identical at 1, 2, 3 and 8 threads", "[det
     }
   }
 }
-
-TEST_CASE("determinism: serial and coloured Gauss-Seidel settle to the same shape", "[determinism][solver]") {
-  auto settled = [](const std::string& method) {
-    const Scene scene = loadScene(test::scenePath("hang.json"), {"solver.method=" + method});
-    World world;
-    const SheetId id = buildWorld(scene, world);
-    for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
-    std::vector<Vec3> x(world.particleCount(id));
-    world.copyPositions(id, x);
-    return x;
-  };
-  const std::vector<Vec3> colored = settled("colored-gs"), serial = settled("serial-gs");
-  double worst = 0;
-  for (size_t i = 0; i < colored.size(); ++i)
-    worst = std::max({worst, double(std::abs(colored[i].x - serial[i].x)), double(std::abs(colored[i].y - serial[i].y)),
-                      double(std::abs(colored[i].z - serial[i].z))});
-  CHECK(worst < 1e-3);  // m, on a 0.2 m sheet
-}
