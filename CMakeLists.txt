@@ -34,11 +34,6 @@ add_library(crease_engine
   systems/intersection_check.cpp
 )
 add_library(crease::crease ALIAS crease_engine)
-# Only this file uses AVX2; it is entered only where the CPU reports AVX2 (run-time dispatch).
-# No -mfma: with contraction off it matches the scalar kernels bit for bit.
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-  set_source_files_properties(systems/sweep_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
-endif()
 set_target_properties(crease_engine PROPERTIES EXPORT_NAME crease OUTPUT_NAME crease)
 target_include_directories(crease_engine
   PUBLIC  ${PROJECT_SOURCE_DIR}/engine/include

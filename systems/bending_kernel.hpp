@@ -128,10 +128,10 @@ inline void projectBending(T* x0, T* x1, T* x2, T* x3, const T* K, const T* w, c
   for (int c = 0; c < 3; ++c) {
     const T v = K[0] * x0[c] + K[1] * x1[c] + K[2] * x2[c] + K[3] * x3[c] - restVector[c];
     const T dl = -(v + alphaTilde * lambda[c]) / denom;
-    x0[c] += a0 * dl;
-    x1[c] += a1 * dl;
-    x2[c] += a2 * dl;
-    x3[c] += a3 * dl;
+    if (w[0] != T(0)) x0[c] += a0 * dl;  // w = 0: never written (see projectDistance)
+    if (w[1] != T(0)) x1[c] += a1 * dl;
+    if (w[2] != T(0)) x2[c] += a2 * dl;
+    if (w[3] != T(0)) x3[c] += a3 * dl;
     lambda[c] += dl;
   }
 }

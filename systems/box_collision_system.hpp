@@ -82,8 +82,9 @@ inline bool segmentCrossesBox(const Vec3f& s, const Vec3f& p, const Vec3f& lo, c
 
 // Appends contacts for particles whose predicted position is inside a box (grown by
 // `margin`) or whose motion relative to the box passed through it during the substep.
+// The contact's friction is the larger of the box's and the sheet's coefficients.
 inline void findBoxContacts(const ParticleStore& ps, size_t begin, size_t end, const std::vector<BoxState>& boxes,
-                            float margin, float radius, std::vector<BoxContact>& contacts) {
+                            float margin, float radius, float sheetFriction, std::vector<BoxContact>& contacts) {
   for (uint32_t b = 0; b < boxes.size(); ++b) {
     const BoxState& box = boxes[b];
     const Vec3f lo = box.min.array() - margin, hi = box.max.array() + margin;
@@ -104,7 +105,7 @@ inline void findBoxContacts(const ParticleStore& ps, size_t begin, size_t end, c
         n[axis] = -1.0f;
         offset = radius - box.min[axis];
       }
-      contacts.push_back({uint32_t(i), b, n, offset, box.friction, 0.0f, Vec3f::Zero()});
+      contacts.push_back({uint32_t(i), b, n, offset, std::max(box.friction, sheetFriction), 0.0f, Vec3f::Zero()});
     }
   }
 }

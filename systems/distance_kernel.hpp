@@ -21,8 +21,10 @@ inline T projectDistance(T* pa, T* pb, T wa, T wb, T restLength, T alphaTilde, T
   const T dlambda = -((len - restLength) + alphaTilde * lambda) / denom;
   const T s = dlambda / len;
   const T sa = wa * s, sb = wb * s;
-  pa[0] += sa * dx, pa[1] += sa * dy, pa[2] += sa * dz;
-  pb[0] -= sb * dx, pb[1] -= sb * dy, pb[2] -= sb * dz;
+  // A particle with w = 0 is not written at all: pinned particles take no colour slot, so
+  // two constraints of one colour, on two threads, may share one.
+  if (wa != T(0)) pa[0] += sa * dx, pa[1] += sa * dy, pa[2] += sa * dz;
+  if (wb != T(0)) pb[0] -= sb * dx, pb[1] -= sb * dy, pb[2] -= sb * dz;
   return dlambda;
 }
 

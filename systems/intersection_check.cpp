@@ -61,6 +61,7 @@ int64_t countSelfIntersections(std::span<const Vec3f> x, std::span<const std::ar
   std::vector<Entry> entries;
   entries.reserve(n * 2);
   for (size_t f = 0; f < n; ++f) {
+    if ((hi[f] - lo[f]).maxCoeff() > 64.0f * cell) continue;  // a stretched-out triangle: diverged state
     const Eigen::Vector3i a = cellOf(lo[f]), b = cellOf(hi[f]);
     for (int i = a.x(); i <= b.x(); ++i)
       for (int j = a.y(); j <= b.y(); ++j)

@@ -82,6 +82,7 @@ void findSelfContacts(const ParticleStore& ps, std::span<const std::array<uint32
   double extent = 0;
   for (const auto& t : triangles) extent += double((ps.position[t[0]] - ps.position[t[1]]).norm());
   const float cell = std::max(2.0f * float(extent / double(triangles.size())), 2.0f * thickness);
+  if (!std::isfinite(cell) || !(cell > 0.0f)) return;
   auto cellOf = [&](float v) { return int64_t(std::floor(v / cell)); };
   uint32_t tableSize = 1;
   while (tableSize < 2 * triangles.size()) tableSize <<= 1;
@@ -98,10 +99,15 @@ void findSelfContacts(const ParticleStore& ps, std::span<const std::array<uint32
       lo[f] = lo[f].cwiseMin(l), hi[f] = hi[f].cwiseMax(h);
     }
     lo[f].array() -= thickness, hi[f].array() += thickness;
-    valid[f] = lo[f].allFinite() && hi[f].allFinite();
+    valid[f] = lo[f].allFinite() && hi[f].allFinite() && (hi[f] - lo[f]).maxCoeff() < 1e3f * cell;
   }
   std::vector<uint32_t> start(tableSize + 1, 0);
+  // A box over more cells than this has moved absurdly far in one substep (a diverging
+  // state): it is left out rather than looped over.
+  constexpr int64_t kMaxCells = 512;
   auto forCells = [&](const Vec3f& l, const Vec3f& h, auto&& visit) {
+    const int64_t cells = (cellOf(h.x()) - cellOf(l.x()) + 1) * (cellOf(h.y()) - cellOf(l.y()) + 1) * (cellOf(h.z()) - cellOf(l.z()) + 1);
+    if (cells > kMaxCells) return;
     for (int64_t i = cellOf(l.x()); i <= cellOf(h.x()); ++i)
       for (int64_t j = cellOf(l.y()); j <= cellOf(h.y()); ++j)
         for (int64_t k = cellOf(l.z()); k <= cellOf(h.z()); ++k) visit(bucketOf(i, j, k, mask));
@@ -138,7 +144,9 @@ void findSelfContacts(const ParticleStore& ps, std::span<const std::array<uint32
       const Vec3f a = ps.position[t[0]], b = ps.position[t[1]], c = ps.position[t[2]];
       const Vec3f n = (b - a).cross(c - a);
       if (!(n.squaredNorm() > 0.0f)) continue;
-      const float reach = thickness + (p - x).norm() + (Vec3f(ps.p(t[0])) - a).norm();
+      const float moved = std::max({(Vec3f(ps.p(t[0])) - a).norm(), (Vec3f(ps.p(t[1])) - b).norm(),
+                                    (Vec3f(ps.p(t[2])) - c).norm()});
+      const float reach = thickness + (p - x).norm() + moved;
       const std::array<float, 3> w = closestPointOnTriangle(x, a, b, c);
       const Vec3f q = w[0] * a + w[1] * b + w[2] * c;
       const Vec3f gap = x - q;

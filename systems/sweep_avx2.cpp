@@ -5,6 +5,9 @@
 // order, without fused multiply-add, so the results are bit-identical to the scalar path.
 #include <immintrin.h>
 
+// Lanes travel by value only between functions compiled for AVX2: the ABI note does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 #include "systems/bending_system.hpp"
 #include "systems/simd.hpp"
 #include "systems/stretch_system.hpp"
@@ -20,42 +23,49 @@ bool cpuHasAvx2() {
 #endif
 }
 
-#if defined(__AVX2__)
+#if defined(__x86_64__) || defined(__i386__)
+// Only these functions are compiled for AVX2 (target attribute, not a flag on the file): no
+// inline function the scalar path shares can be emitted here with AVX2 instructions.
+#define CREASE_AVX2 __attribute__((target("avx2")))
 namespace {
 
 // Eight float4 particles -> four registers (x, y, z, w), lane k = particle k.
 struct Lanes {
-  __m256 x, y, z, w;
+  __m256 c[4];  // x, y, z, w
 };
 
-inline Lanes gather(const Vec4f* p, const uint32_t* idx) {
-  auto pair = [&](int k) {
-    return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(p[idx[k]].data())), _mm_load_ps(p[idx[k + 4]].data()), 1);
-  };
-  const __m256 r0 = pair(0), r1 = pair(1), r2 = pair(2), r3 = pair(3);
-  const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpackhi_ps(r0, r1);
-  const __m256 t2 = _mm256_unpacklo_ps(r2, r3), t3 = _mm256_unpackhi_ps(r2, r3);
-  return {_mm256_shuffle_ps(t0, t2, 0x44), _mm256_shuffle_ps(t0, t2, 0xEE), _mm256_shuffle_ps(t1, t3, 0x44),
-          _mm256_shuffle_ps(t1, t3, 0xEE)};
+CREASE_AVX2 inline __m256 loadPair(const Vec4f& low, const Vec4f& high) {
+  return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(low.data())), _mm_load_ps(high.data()), 1);
 }
 
-inline void scatter(Vec4f* p, const uint32_t* idx, const Lanes& l) {
-  const __m256 t0 = _mm256_unpacklo_ps(l.x, l.y), t1 = _mm256_unpackhi_ps(l.x, l.y);
-  const __m256 t2 = _mm256_unpacklo_ps(l.z, l.w), t3 = _mm256_unpackhi_ps(l.z, l.w);
-  const __m256 r0 = _mm256_shuffle_ps(t0, t2, 0x44), r1 = _mm256_shuffle_ps(t0, t2, 0xEE);
-  const __m256 r2 = _mm256_shuffle_ps(t1, t3, 0x44), r3 = _mm256_shuffle_ps(t1, t3, 0xEE);
-  const __m256 rows[4] = {r0, r1, r2, r3};
+CREASE_AVX2 inline Lanes gather(const Vec4f* p, const uint32_t* idx) {
+  const __m256 r0 = loadPair(p[idx[0]], p[idx[4]]), r1 = loadPair(p[idx[1]], p[idx[5]]);
+  const __m256 r2 = loadPair(p[idx[2]], p[idx[6]]), r3 = loadPair(p[idx[3]], p[idx[7]]);
+  const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpackhi_ps(r0, r1);
+  const __m256 t2 = _mm256_unpacklo_ps(r2, r3), t3 = _mm256_unpackhi_ps(r2, r3);
+  return {{_mm256_shuffle_ps(t0, t2, 0x44), _mm256_shuffle_ps(t0, t2, 0xEE), _mm256_shuffle_ps(t1, t3, 0x44),
+           _mm256_shuffle_ps(t1, t3, 0xEE)}};
+}
+
+// Writes the lanes back, except particles with w = 0 (pinned: never written, see
+// projectDistance).
+CREASE_AVX2 inline void scatter(Vec4f* p, const uint32_t* idx, const Lanes& l) {
+  const __m256 t0 = _mm256_unpacklo_ps(l.c[0], l.c[1]), t1 = _mm256_unpackhi_ps(l.c[0], l.c[1]);
+  const __m256 t2 = _mm256_unpacklo_ps(l.c[2], l.c[3]), t3 = _mm256_unpackhi_ps(l.c[2], l.c[3]);
+  const __m256 rows[4] = {_mm256_shuffle_ps(t0, t2, 0x44), _mm256_shuffle_ps(t0, t2, 0xEE),
+                          _mm256_shuffle_ps(t1, t3, 0x44), _mm256_shuffle_ps(t1, t3, 0xEE)};
+  const int moving = _mm256_movemask_ps(_mm256_cmp_ps(l.c[3], _mm256_setzero_ps(), _CMP_NEQ_UQ));
   for (int k = 0; k < 4; ++k) {
-    _mm_store_ps(p[idx[k]].data(), _mm256_castps256_ps128(rows[k]));
-    _mm_store_ps(p[idx[k + 4]].data(), _mm256_extractf128_ps(rows[k], 1));
+    if (moving & (1 << k)) _mm_store_ps(p[idx[k]].data(), _mm256_castps256_ps128(rows[k]));
+    if (moving & (1 << (k + 4))) _mm_store_ps(p[idx[k + 4]].data(), _mm256_extractf128_ps(rows[k], 1));
   }
 }
 
-inline __m256 neg(__m256 v) { return _mm256_xor_ps(v, _mm256_set1_ps(-0.0f)); }
+CREASE_AVX2 inline __m256 neg(__m256 v) { return _mm256_xor_ps(v, _mm256_set1_ps(-0.0f)); }
 
 }  // namespace
 
-void solveStretchAvx2(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end, float invH2) {
+CREASE_AVX2 void solveStretchAvx2(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end, float invH2) {
   Vec4f* p = ps.predicted.data();
   const __m256 vInvH2 = _mm256_set1_ps(invH2), eps = _mm256_set1_ps(1e-12f), zero = _mm256_setzero_ps();
   const bool compliant = es.compliant();
@@ -66,21 +76,21 @@ void solveStretchAvx2(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end
     Lanes a = gather(p, ia), b = gather(p, ib);
     const __m256 at = compliant ? _mm256_mul_ps(_mm256_loadu_ps(&es.compliance[e]), vInvH2) : zero;
     const __m256 lambda = compliant ? _mm256_loadu_ps(&es.lambda[e]) : zero;
-    const __m256 dx = _mm256_sub_ps(a.x, b.x), dy = _mm256_sub_ps(a.y, b.y), dz = _mm256_sub_ps(a.z, b.z);
+    __m256 d[3];
+    for (int c = 0; c < 3; ++c) d[c] = _mm256_sub_ps(a.c[c], b.c[c]);
     const __m256 len = _mm256_sqrt_ps(
-        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz)));
-    const __m256 denom = _mm256_add_ps(_mm256_add_ps(a.w, b.w), at);
+        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(d[0], d[0]), _mm256_mul_ps(d[1], d[1])), _mm256_mul_ps(d[2], d[2])));
+    const __m256 denom = _mm256_add_ps(_mm256_add_ps(a.c[3], b.c[3]), at);
     const __m256 valid = _mm256_and_ps(_mm256_cmp_ps(len, eps, _CMP_GT_OQ), _mm256_cmp_ps(denom, zero, _CMP_GT_OQ));
-    const __m256 c = _mm256_sub_ps(len, _mm256_loadu_ps(&es.restLength[e]));
-    const __m256 dl = _mm256_and_ps(valid, _mm256_div_ps(neg(_mm256_add_ps(c, _mm256_mul_ps(at, lambda))), denom));
+    const __m256 violation = _mm256_sub_ps(len, _mm256_loadu_ps(&es.restLength[e]));
+    const __m256 dl =
+        _mm256_and_ps(valid, _mm256_div_ps(neg(_mm256_add_ps(violation, _mm256_mul_ps(at, lambda))), denom));
     const __m256 s = _mm256_and_ps(valid, _mm256_div_ps(dl, len));
-    const __m256 sa = _mm256_mul_ps(a.w, s), sb = _mm256_mul_ps(b.w, s);
-    a.x = _mm256_add_ps(a.x, _mm256_mul_ps(sa, dx));
-    a.y = _mm256_add_ps(a.y, _mm256_mul_ps(sa, dy));
-    a.z = _mm256_add_ps(a.z, _mm256_mul_ps(sa, dz));
-    b.x = _mm256_sub_ps(b.x, _mm256_mul_ps(sb, dx));
-    b.y = _mm256_sub_ps(b.y, _mm256_mul_ps(sb, dy));
-    b.z = _mm256_sub_ps(b.z, _mm256_mul_ps(sb, dz));
+    const __m256 sa = _mm256_mul_ps(a.c[3], s), sb = _mm256_mul_ps(b.c[3], s);
+    for (int c = 0; c < 3; ++c) {
+      a.c[c] = _mm256_add_ps(a.c[c], _mm256_mul_ps(sa, d[c]));
+      b.c[c] = _mm256_sub_ps(b.c[c], _mm256_mul_ps(sb, d[c]));
+    }
     scatter(p, ia, a);
     scatter(p, ib, b);
     if (compliant) _mm256_storeu_ps(&es.lambda[e], _mm256_add_ps(lambda, dl));
@@ -88,35 +98,33 @@ void solveStretchAvx2(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end
   solveStretch(es, ps, e, end, invH2);
 }
 
-void solveBendingAvx2(StencilStore& ss, ParticleStore& ps, size_t begin, size_t end, float invH2) {
+CREASE_AVX2 void solveBendingAvx2(StencilStore& ss, ParticleStore& ps, size_t begin, size_t end, float invH2) {
   Vec4f* p = ps.predicted.data();
   const __m256 vInvH2 = _mm256_set1_ps(invH2), zero = _mm256_setzero_ps();
+  static const uint32_t kSequence[8] = {0, 1, 2, 3, 4, 5, 6, 7};
   size_t s = begin;
   for (; s + 8 <= end; s += 8) {
     uint32_t idx[4][8];
     for (int k = 0; k < 8; ++k)
       for (int v = 0; v < 4; ++v) idx[v][k] = ss.particles[s + k][v];
     Lanes x[4] = {gather(p, idx[0]), gather(p, idx[1]), gather(p, idx[2]), gather(p, idx[3])};
-    // K of eight stencils, transposed like positions: K[v] lane k = stencil k's weight v.
-    const uint32_t seq[8] = {0, 1, 2, 3, 4, 5, 6, 7};
-    const Lanes k = gather(ss.K.data() + s, seq);
-    const __m256 K[4] = {k.x, k.y, k.z, k.w};
+    // K of eight stencils, transposed like positions: K.c[v] lane k = stencil k's weight v.
+    const Lanes K = gather(ss.K.data() + s, kSequence);
     const __m256 at = _mm256_mul_ps(_mm256_loadu_ps(&ss.compliance[s]), vInvH2);
-    __m256 denom = _mm256_mul_ps(x[0].w, _mm256_mul_ps(K[0], K[0]));
-    for (int v = 1; v < 4; ++v) denom = _mm256_add_ps(denom, _mm256_mul_ps(x[v].w, _mm256_mul_ps(K[v], K[v])));
+    __m256 denom = _mm256_mul_ps(x[0].c[3], _mm256_mul_ps(K.c[0], K.c[0]));
+    for (int v = 1; v < 4; ++v) denom = _mm256_add_ps(denom, _mm256_mul_ps(x[v].c[3], _mm256_mul_ps(K.c[v], K.c[v])));
     denom = _mm256_add_ps(denom, at);
     const __m256 valid = _mm256_cmp_ps(denom, zero, _CMP_GT_OQ);
     __m256 a[4];
-    for (int v = 0; v < 4; ++v) a[v] = _mm256_mul_ps(x[v].w, K[v]);
+    for (int v = 0; v < 4; ++v) a[v] = _mm256_mul_ps(x[v].c[3], K.c[v]);
     float* lambdas[3] = {&ss.lambdaX[s], &ss.lambdaY[s], &ss.lambdaZ[s]};
     for (int c = 0; c < 3; ++c) {
-      auto coord = [&](int v) -> __m256& { return c == 0 ? x[v].x : c == 1 ? x[v].y : x[v].z; };
-      __m256 val = _mm256_mul_ps(K[0], coord(0));
-      for (int v = 1; v < 4; ++v) val = _mm256_add_ps(val, _mm256_mul_ps(K[v], coord(v)));
+      __m256 val = _mm256_mul_ps(K.c[0], x[0].c[c]);
+      for (int v = 1; v < 4; ++v) val = _mm256_add_ps(val, _mm256_mul_ps(K.c[v], x[v].c[c]));
       val = _mm256_sub_ps(val, zero);  // - r (flat rest state), kept to match the scalar kernel
       const __m256 lambda = _mm256_loadu_ps(lambdas[c]);
       const __m256 dl = _mm256_and_ps(valid, _mm256_div_ps(neg(_mm256_add_ps(val, _mm256_mul_ps(at, lambda))), denom));
-      for (int v = 0; v < 4; ++v) coord(v) = _mm256_add_ps(coord(v), _mm256_mul_ps(a[v], dl));
+      for (int v = 0; v < 4; ++v) x[v].c[c] = _mm256_add_ps(x[v].c[c], _mm256_mul_ps(a[v], dl));
       _mm256_storeu_ps(lambdas[c], _mm256_add_ps(lambda, dl));
     }
     for (int v = 0; v < 4; ++v) scatter(p, idx[v], x[v]);

@@ -18,6 +18,7 @@ namespace crease {
 
 inline void solveTethers(const TetherStore& ts, ParticleStore& ps, size_t begin, size_t end) {
   for (size_t t = begin; t < end; ++t) {
+    if (ps.inverseMass(ts.particle[t]) == 0.0f) continue;  // driven by a handle now
     const Vec3f anchor = ps.p(ts.anchor[t]);
     const Vec3f d = ps.p(ts.particle[t]) - anchor;
     const float len2 = d.squaredNorm(), l = ts.length[t];

@@ -270,7 +270,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
   scene.file = file;
   scene.name = root.has("name") ? root["name"].string() : file.stem().string();
   if (scene.name.empty() || scene.name.find('/') != std::string::npos || scene.name == "." || scene.name == "..")
-    root["name"].fail("must be a non-empty name without '/'");
+    throw SceneError(fileName + ": name: must be a non-empty name without '/' (got '" + scene.name + "')");
   if (root.has("duration")) scene.duration = root["duration"].positive();
   if (root.has("gravity")) scene.gravity = root["gravity"].vec3();
 
@@ -340,6 +340,8 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
       const Field pin = pins.at(k);
       pin.object({"corner", "particles", "region", "first_columns"});
       for (uint32_t i : parseSelection(pin, scene, rowStart)) scene.pins.push_back(i);
+      std::sort(scene.pins.begin(), scene.pins.end());  // overlapping selections pin once
+      scene.pins.erase(std::unique(scene.pins.begin(), scene.pins.end()), scene.pins.end());
     }
   }
   if (root.has("handles")) {

@@ -308,6 +308,7 @@ Status World::addHandle(const HandleDesc& desc, HandleId* id) {
     w.particles.setInverseMass(i, 0.0f);  // kinematic while driven
   }
   w.handles.push_back(std::move(h));
+  w.needsBake = true;  // its particles leave the tethers
   if (id) *id = HandleId{uint32_t(w.handles.size() - 1), 0};
   return Status::success();
 }
@@ -408,7 +409,7 @@ static void substep(WorldState& w, float h) {
     for (const SheetRecord& s : w.sheets)
       if (s.systems & kSystemBoxCollision)
         findBoxContacts(ps, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
-                        s.material.collisionThickness, 0.5f * s.material.thickness, w.contacts);
+                        s.material.collisionThickness, 0.5f * s.material.thickness, s.material.friction, w.contacts);
 
   w.selfContacts.clear();
   for (const SheetRecord& s : w.sheets)
@@ -461,10 +462,11 @@ static void substep(WorldState& w, float h) {
   forRange(w, ps.size(), [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });
 
   // 6. Plasticity, then damage.
-  if (w.anyPlasticity)
+  // (A plastic sheet with bending off has no stencils, and then no rest state.)
+  if (w.anyPlasticity && w.stencils.hasRestState())
     forRange(w, w.stencils.size(),
              [&](size_t b, size_t e) { applyPlasticity(w.stencils, ps, w.plasticMaterials, b, e); });
-  if (w.anyDamage)
+  if (w.anyDamage && w.stencils.hasRestState())
     forRange(w, w.stencils.size(), [&](size_t b, size_t e) { applyDamage(w.stencils, w.plasticMaterials, b, e); });
   w.time = tEnd;
 }
