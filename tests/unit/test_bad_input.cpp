@@ -115,6 +115,17 @@ TEST_CASE("bad input: meshes that are not clean triangle meshes", "[unit][input]
   CHECK(meshScene(std::string(kSquare) + "f 1 3 2\nf 1 4 3\n") == "");
 }
 
+TEST_CASE("bad input: a scene whose file name gives no usable name is refused, not aborted", "[unit][input]") {
+  test::TempDir dir;
+  const auto file = dir.write("..json", kGood);  // stem "."
+  try {
+    loadScene(file);
+    FAIL("accepted");
+  } catch (const SceneError& e) {
+    CHECK_THAT(e.what(), Contains("name: must be a non-empty name"));
+  }
+}
+
 TEST_CASE("bad input: --set needs key=value and addresses existing structure", "[unit][input]") {
   CHECK_THAT(errorOf(kGood, {}, {"solver.iterations"}), Contains("must be key.path=value"));
   CHECK_THAT(errorOf(kGood, {}, {"sheet.grid.size.x=1"}), Contains("no such array element"));
