@@ -27,6 +27,7 @@ struct StencilStore {
   std::vector<Vec3f> restVector;        // r_p in the bisector frame (t, m, t x m), m
   std::vector<float> hingeHeight;       // d = (A0 + A1) / |e0| of the rest triangles, m
   std::vector<float> plasticCurvature;  // k_p, 1/m (starts at the rest mesh's own curvature)
+  std::vector<float> restCurvature;     // k_p at creation, 1/m (to count what yielded)
   std::vector<float> plasticIncrement;  // |dk_p| of the last substep, 1/m (plasticity -> damage)
   std::vector<float> damage;            // delta >= 0, never decreases
   std::vector<float> baseCompliance;    // alpha_b at delta = 0, m/N

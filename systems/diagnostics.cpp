@@ -63,9 +63,9 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
             x0, x1, x2, x3, double(w.stencils.plasticCurvature[s]) * double(w.stencils.hingeHeight[s]));
         c -= rp.x() * f.t + rp.y() * f.m + rp.z() * f.b;
       }
-      m.maxPlasticCurvature = std::max(m.maxPlasticCurvature, double(std::abs(w.stencils.plasticCurvature[s] - w.restCurvature[s])));
+      m.maxPlasticCurvature = std::max(m.maxPlasticCurvature, double(std::abs(w.stencils.plasticCurvature[s] - w.stencils.restCurvature[s])));
       m.maxDamage = std::max(m.maxDamage, double(w.stencils.damage[s]));
-      m.plasticStencils += w.stencils.plasticCurvature[s] != w.restCurvature[s];
+      m.plasticStencils += w.stencils.plasticCurvature[s] != w.stencils.restCurvature[s];
     }
     // k_b E = |C|^2 / (2 alpha_b) with C = v - F r_p.
     m.bendingEnergy += c.squaredNorm() / (2.0 * double(w.stencils.compliance[s]));

@@ -104,7 +104,7 @@ static void addRestState(WorldState& w, size_t s, uint32_t sheet) {
   ss.damage.push_back(0.0f);
   ss.baseCompliance.push_back(ss.compliance[s]);
   ss.sheet.push_back(sheet);
-  w.restCurvature.push_back(float(f.theta / d));
+  w.stencils.restCurvature.push_back(float(f.theta / d));
 }
 
 World::World() : state_(std::make_unique<WorldState>()) {}
@@ -327,7 +327,7 @@ static void bake(WorldState& w) {
     permute(cs.order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
     if (ss.hasRestState())
       permute(cs.order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
-              ss.baseCompliance, ss.sheet, w.restCurvature);
+              ss.baseCompliance, ss.sheet, ss.restCurvature);
     w.bendSweep = toRanges(cs);
   } else {
     w.stretchSweep = serialRanges(w.edges.size());

@@ -59,7 +59,6 @@ class WorldState {
   std::vector<SelfContact> selfContacts;  // rebuilt every substep
   std::vector<std::array<uint32_t, 3>> selfTriangles;  // scratch: a sheet's triangles in global indices
   std::vector<PlasticMaterial> plasticMaterials;  // per sheet
-  std::vector<float> restCurvature;  // k_p at creation, per stencil (with the rest state only), 1/m
   bool anyPlasticity = false, anyDamage = false;
 
   Vec3f gravity{0.0f, -9.81f, 0.0f};
