@@ -6,12 +6,6 @@
 namespace crease {
 namespace {
 
-// Spatial hash of cells (Teschner et al. 2003) into a power-of-two table; two cells that
-// share a bucket only add candidates, never lose one.
-uint32_t bucketOf(int64_t i, int64_t j, int64_t k, uint32_t mask) {
-  return uint32_t((uint64_t(i) * 92837111u) ^ (uint64_t(j) * 689287499u) ^ (uint64_t(k) * 283923481u)) & mask;
-}
-
 // Barycentric coordinates of the point of triangle (a, b, c) closest to p (Ericson,
 // "Real-Time Collision Detection", 5.1.5): they sum to one and lie in [0, 1].
 std::array<float, 3> closestPointOnTriangle(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c) {
@@ -44,135 +38,151 @@ std::array<float, 3> closestPointOnTriangle(const Vec3f& p, const Vec3f& a, cons
   return {1 - v - w, v, w};
 }
 
+// A spatial hash (Teschner et al. 2003) of primitives' boxes in a power-of-two table,
+// bucketed by a counting sort; a bucket shared by two cells only adds candidates.
+class SweptHash {
+ public:
+  SweptHash(std::vector<Vec3f> lo, std::vector<Vec3f> hi, float cell) : lo_(std::move(lo)), hi_(std::move(hi)), cell_(cell) {
+    uint32_t size = 1;
+    while (size < 2 * lo_.size()) size <<= 1;
+    mask_ = size - 1;
+    start_.assign(size + 1, 0);
+    for (uint32_t f = 0; f < lo_.size(); ++f) forCells(lo_[f], hi_[f], [&](uint32_t b) { ++start_[b + 1]; });
+    for (uint32_t b = 0; b < size; ++b) start_[b + 1] += start_[b];
+    items_.resize(start_.back());
+    std::vector<uint32_t> cursor(start_.begin(), start_.end() - 1);
+    for (uint32_t f = 0; f < lo_.size(); ++f) forCells(lo_[f], hi_[f], [&](uint32_t b) { items_[cursor[b]++] = f; });
+  }
+  // Primitives whose box overlaps [lo, hi], sorted, each once.
+  void query(const Vec3f& lo, const Vec3f& hi, std::vector<uint32_t>& out) const {
+    out.clear();
+    forCells(lo, hi, [&](uint32_t b) {
+      for (uint32_t k = start_[b]; k < start_[b + 1]; ++k) {
+        const uint32_t f = items_[k];
+        if ((lo.array() <= hi_[f].array()).all() && (hi.array() >= lo_[f].array()).all()) out.push_back(f);
+      }
+    });
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+  }
+
+ private:
+  // A box over more cells than this has moved absurdly far in one substep (a diverging
+  // state, or a non-finite one): it is left out rather than looped over.
+  static constexpr int64_t kMaxCells = 512;
+  template <class F>
+  void forCells(const Vec3f& lo, const Vec3f& hi, F&& visit) const {
+    if (!lo.allFinite() || !hi.allFinite()) return;
+    const Eigen::Array3f a = (lo / cell_).array().floor(), b = (hi / cell_).array().floor();
+    if (((b - a + 1).prod()) > float(kMaxCells)) return;
+    for (int64_t i = int64_t(a.x()); i <= int64_t(b.x()); ++i)
+      for (int64_t j = int64_t(a.y()); j <= int64_t(b.y()); ++j)
+        for (int64_t k = int64_t(a.z()); k <= int64_t(b.z()); ++k)
+          visit(uint32_t((uint64_t(i) * 92837111u) ^ (uint64_t(j) * 689287499u) ^ (uint64_t(k) * 283923481u)) & mask_);
+  }
+  std::vector<Vec3f> lo_, hi_;
+  float cell_;
+  uint32_t mask_ = 0;
+  std::vector<uint32_t> start_, items_;
+};
+
 }  // namespace
 
-bool VertexNeighbours::adjacent(uint32_t a, uint32_t b) const {
-  const auto first = list.begin() + start[a - begin], last = list.begin() + start[a - begin + 1];
+bool SelfCollisionMesh::adjacent(uint32_t a, uint32_t b) const {
+  const auto first = neighbours.begin() + neighbourStart[a - begin], last = neighbours.begin() + neighbourStart[a - begin + 1];
   return std::binary_search(first, last, b);
 }
 
-VertexNeighbours buildVertexNeighbours(std::span<const std::array<uint32_t, 3>> triangles, uint32_t begin, uint32_t end) {
-  VertexNeighbours n;
-  n.begin = begin;
-  std::vector<std::vector<uint32_t>> lists(end - begin);
-  for (const auto& t : triangles)
+SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>> localTriangles, uint32_t begin,
+                                         uint32_t count) {
+  SelfCollisionMesh m;
+  m.begin = begin, m.end = begin + count;
+  std::vector<std::vector<uint32_t>> lists(count);
+  for (const auto& t : localTriangles) {
+    m.triangles.push_back({begin + t[0], begin + t[1], begin + t[2]});
     for (int k = 0; k < 3; ++k) {
-      lists[t[k] - begin].push_back(t[(k + 1) % 3]);
-      lists[t[k] - begin].push_back(t[(k + 2) % 3]);
+      lists[t[k]].push_back(begin + t[(k + 1) % 3]);
+      lists[t[k]].push_back(begin + t[(k + 2) % 3]);
     }
-  n.start.push_back(0);
-  for (auto& l : lists) {
+  }
+  m.neighbourStart.push_back(0);
+  for (uint32_t i = 0; i < count; ++i) {
+    auto& l = lists[i];
     std::sort(l.begin(), l.end());
     l.erase(std::unique(l.begin(), l.end()), l.end());
-    n.list.insert(n.list.end(), l.begin(), l.end());
-    n.start.push_back(uint32_t(n.list.size()));
+    for (uint32_t j : l)
+      if (begin + i < j) m.edges.push_back({begin + i, j});  // each edge once, from its lower end
+    m.neighbours.insert(m.neighbours.end(), l.begin(), l.end());
+    m.neighbourStart.push_back(uint32_t(m.neighbours.size()));
   }
-  return n;
+  return m;
 }
 
-void findSelfContacts(const ParticleStore& ps, std::span<const std::array<uint32_t, 3>> triangles,
-                      const VertexNeighbours& neighbours, uint32_t particleBegin, uint32_t particleEnd, float thickness,
+void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness,
                       std::vector<SelfContact>& contacts) {
-  if (triangles.empty()) return;
-  // Swept boxes (start and predicted positions), triangles' grown by the thickness.
-  auto sweptBox = [&](uint32_t i, Vec3f& lo, Vec3f& hi) {
-    lo = ps.position[i].cwiseMin(Vec3f(ps.p(i)));
-    hi = ps.position[i].cwiseMax(Vec3f(ps.p(i)));
+  if (mesh.triangles.empty()) return;
+  auto moved = [&](uint32_t i) { return (Vec3f(ps.p(i)) - ps.position[i]).norm(); };
+  auto sweptBox = [&](auto const& ids, Vec3f& lo, Vec3f& hi, float grow) {
+    lo = hi = ps.position[ids[0]];
+    for (uint32_t i : ids) {
+      lo = lo.cwiseMin(ps.position[i]).cwiseMin(Vec3f(ps.p(i)));
+      hi = hi.cwiseMax(ps.position[i]).cwiseMax(Vec3f(ps.p(i)));
+    }
+    lo.array() -= grow, hi.array() += grow;
   };
   double extent = 0;
-  for (const auto& t : triangles) extent += double((ps.position[t[0]] - ps.position[t[1]]).norm());
-  const float cell = std::max(2.0f * float(extent / double(triangles.size())), 2.0f * thickness);
+  for (const auto& e : mesh.edges) extent += double((ps.position[e[0]] - ps.position[e[1]]).norm());
+  const float cell = std::max(2.0f * float(extent / double(mesh.edges.size())), 2.0f * thickness);
   if (!std::isfinite(cell) || !(cell > 0.0f)) return;
-  auto cellOf = [&](float v) { return int64_t(std::floor(v / cell)); };
-  uint32_t tableSize = 1;
-  while (tableSize < 2 * triangles.size()) tableSize <<= 1;
-  const uint32_t mask = tableSize - 1;
-
-  // Counting sort of (bucket, triangle): one pass to count, one to place, in triangle order.
-  std::vector<Vec3f> lo(triangles.size()), hi(triangles.size());
-  std::vector<uint8_t> valid(triangles.size());
-  for (uint32_t f = 0; f < triangles.size(); ++f) {
-    Vec3f l, h;
-    sweptBox(triangles[f][0], lo[f], hi[f]);
-    for (int k = 1; k < 3; ++k) {
-      sweptBox(triangles[f][k], l, h);
-      lo[f] = lo[f].cwiseMin(l), hi[f] = hi[f].cwiseMax(h);
-    }
-    lo[f].array() -= thickness, hi[f].array() += thickness;
-    valid[f] = lo[f].allFinite() && hi[f].allFinite() && (hi[f] - lo[f]).maxCoeff() < 1e3f * cell;
-  }
-  std::vector<uint32_t> start(tableSize + 1, 0);
-  // A box over more cells than this has moved absurdly far in one substep (a diverging
-  // state): it is left out rather than looped over.
-  constexpr int64_t kMaxCells = 512;
-  auto forCells = [&](const Vec3f& l, const Vec3f& h, auto&& visit) {
-    const int64_t cells = (cellOf(h.x()) - cellOf(l.x()) + 1) * (cellOf(h.y()) - cellOf(l.y()) + 1) * (cellOf(h.z()) - cellOf(l.z()) + 1);
-    if (cells > kMaxCells) return;
-    for (int64_t i = cellOf(l.x()); i <= cellOf(h.x()); ++i)
-      for (int64_t j = cellOf(l.y()); j <= cellOf(h.y()); ++j)
-        for (int64_t k = cellOf(l.z()); k <= cellOf(h.z()); ++k) visit(bucketOf(i, j, k, mask));
-  };
-  for (uint32_t f = 0; f < triangles.size(); ++f)
-    if (valid[f]) forCells(lo[f], hi[f], [&](uint32_t b) { ++start[b + 1]; });
-  for (uint32_t b = 0; b < tableSize; ++b) start[b + 1] += start[b];
-  std::vector<uint32_t> bucketed(start.back());
-  std::vector<uint32_t> cursor(start.begin(), start.end() - 1);
-  for (uint32_t f = 0; f < triangles.size(); ++f)
-    if (valid[f]) forCells(lo[f], hi[f], [&](uint32_t b) { bucketed[cursor[b]++] = f; });
-
   std::vector<uint32_t> candidates;
-  for (uint32_t v = particleBegin; v < particleEnd; ++v) {
-    if (ps.inverseMass(v) == 0.0f) continue;  // a pinned or driven vertex is not pushed
-    Vec3f vlo, vhi;
-    sweptBox(v, vlo, vhi);
-    if (!vlo.allFinite() || !vhi.allFinite()) continue;
-    candidates.clear();
-    forCells(vlo, vhi, [&](uint32_t b) {
-      for (uint32_t k = start[b]; k < start[b + 1]; ++k) {
-        const uint32_t f = bucketed[k];
-        if ((vlo.array() <= hi[f].array()).all() && (vhi.array() >= lo[f].array()).all()) candidates.push_back(f);
-      }
-    });
-    std::sort(candidates.begin(), candidates.end());
-    candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
 
-    const Vec3f x = ps.position[v], p = ps.p(v);
-    for (uint32_t f : candidates) {
-      const auto& t = triangles[f];
-      if (t[0] == v || t[1] == v || t[2] == v) continue;
-      if (neighbours.adjacent(v, t[0]) || neighbours.adjacent(v, t[1]) || neighbours.adjacent(v, t[2])) continue;
-      const Vec3f a = ps.position[t[0]], b = ps.position[t[1]], c = ps.position[t[2]];
-      const Vec3f n = (b - a).cross(c - a);
-      if (!(n.squaredNorm() > 0.0f)) continue;
-      const float moved = std::max({(Vec3f(ps.p(t[0])) - a).norm(), (Vec3f(ps.p(t[1])) - b).norm(),
-                                    (Vec3f(ps.p(t[2])) - c).norm()});
-      const float reach = thickness + (p - x).norm() + moved;
-      const std::array<float, 3> w = closestPointOnTriangle(x, a, b, c);
-      const Vec3f q = w[0] * a + w[1] * b + w[2] * c;
-      const Vec3f gap = x - q;
-      const float distance = gap.norm();
-      if (distance > reach) continue;
-      // Push along the line from the closest point (conserves linear and angular momentum);
-      // a vertex on the surface takes the triangle's normal, on the side it is heading from.
-      const float side = n.dot(gap) != 0.0f ? (n.dot(gap) > 0 ? 1.0f : -1.0f) : (n.dot(p - x) <= 0 ? 1.0f : -1.0f);
-      const Vec3f direction = distance > 1e-3f * thickness ? Vec3f(gap / distance) : Vec3f(side * n.normalized());
-      contacts.push_back({v, t, direction, w, thickness});
+  // Vertex-triangle pairs.
+  {
+    std::vector<Vec3f> lo(mesh.triangles.size()), hi(mesh.triangles.size());
+    for (size_t f = 0; f < lo.size(); ++f) sweptBox(mesh.triangles[f], lo[f], hi[f], thickness);
+    const SweptHash hash(std::move(lo), std::move(hi), cell);
+    for (uint32_t v = mesh.begin; v < mesh.end; ++v) {
+      if (ps.inverseMass(v) == 0.0f) continue;  // a pinned or driven vertex is not pushed
+      Vec3f vlo, vhi;
+      sweptBox(std::array<uint32_t, 1>{v}, vlo, vhi, 0.0f);
+      hash.query(vlo, vhi, candidates);
+      const Vec3f x = ps.position[v];
+      for (uint32_t f : candidates) {
+        const auto& t = mesh.triangles[f];
+        if (t[0] == v || t[1] == v || t[2] == v) continue;
+        if (mesh.adjacent(v, t[0]) || mesh.adjacent(v, t[1]) || mesh.adjacent(v, t[2])) continue;
+        const Vec3f a = ps.position[t[0]], b = ps.position[t[1]], c = ps.position[t[2]];
+        const Vec3f n = (b - a).cross(c - a);
+        if (!(n.squaredNorm() > 0.0f)) continue;
+        const float reach = thickness + moved(v) + std::max({moved(t[0]), moved(t[1]), moved(t[2])});
+        const std::array<float, 3> w = closestPointOnTriangle(x, a, b, c);
+        const Vec3f gap = x - (w[0] * a + w[1] * b + w[2] * c);
+        const float distance = gap.norm();
+        if (distance > reach) continue;
+        // A vertex on the surface takes the triangle's normal, on the side it comes from.
+        const float side = n.dot(gap) != 0.0f ? (n.dot(gap) > 0 ? 1.0f : -1.0f) : (n.dot(Vec3f(ps.p(v)) - x) <= 0 ? 1.0f : -1.0f);
+        const Vec3f direction = distance > 1e-3f * thickness ? Vec3f(gap / distance) : Vec3f(side * n.normalized());
+        contacts.push_back({{v, t[0], t[1], t[2]}, {1.0f, -w[0], -w[1], -w[2]}, direction, thickness});
+      }
     }
   }
 }
 
 void solveSelfContacts(ParticleStore& ps, const std::vector<SelfContact>& contacts) {
   for (const SelfContact& c : contacts) {
-    const Vec3f surface = c.bary[0] * ps.p(c.triangle[0]) + c.bary[1] * ps.p(c.triangle[1]) + c.bary[2] * ps.p(c.triangle[2]);
-    const float violation = c.normal.dot(Vec3f(ps.p(c.vertex)) - surface) - c.thickness;
-    if (violation >= 0.0f) continue;
-    const float wv = ps.inverseMass(c.vertex);
-    const float w0 = ps.inverseMass(c.triangle[0]), w1 = ps.inverseMass(c.triangle[1]), w2 = ps.inverseMass(c.triangle[2]);
-    const float denom = wv + c.bary[0] * c.bary[0] * w0 + c.bary[1] * c.bary[1] * w1 + c.bary[2] * c.bary[2] * w2;
-    if (!(denom > 0.0f)) continue;
+    Vec3f sum = Vec3f::Zero();
+    float denom = 0.0f;
+    for (int k = 0; k < 4; ++k) {
+      sum += c.weights[k] * Vec3f(ps.p(c.particles[k]));
+      denom += c.weights[k] * c.weights[k] * ps.inverseMass(c.particles[k]);
+    }
+    const float violation = c.normal.dot(sum) - c.thickness;
+    if (violation >= 0.0f || !(denom > 0.0f)) continue;
     const float dl = -violation / denom;
-    ps.p(c.vertex) += (wv * dl) * c.normal;
-    for (int k = 0; k < 3; ++k) ps.p(c.triangle[k]) -= (ps.inverseMass(c.triangle[k]) * c.bary[k] * dl) * c.normal;
+    for (int k = 0; k < 4; ++k) {
+      const float w = ps.inverseMass(c.particles[k]);
+      if (w != 0.0f) ps.p(c.particles[k]) += (w * c.weights[k] * dl) * c.normal;
+    }
   }
 }
 

@@ -1,17 +1,19 @@
 #pragma once
-// Self-collision (DESIGN 1.5): a vertex and a triangle of the same sheet that do not share
-// a vertex, that may come closer than the collision thickness t_c during the substep,
-// become the inequality constraint
-//   C = n . (p_v - (b0 p_a + b1 p_b + b2 p_c)) - t_c >= 0
-// with (b0, b1, b2) the barycentric coordinates of the triangle's point closest to the
-// vertex and n the unit direction from that point to the vertex, both at the start of the
-// substep: the vertex stays on the side it started on, pushed back, never through. The
-// constraint is linear in the positions (gradients n for the vertex, -b_i n for the
-// triangle; the b_i sum to one and the push is along the line between the two points, so
-// linear and angular momentum are conserved), projected as a hard XPBD constraint in the
-// Gauss-Seidel sweep, serially in a fixed order.
-// Candidates come from a spatial hash of the triangles' swept boxes, bucketed by a counting
-// sort (O(n) time and memory), rebuilt every substep.
+// Self-collision (DESIGN 1.5): a vertex v and a triangle (a, b, c) of the same sheet that may
+// come closer than the collision thickness t_c during the substep become the inequality
+//   C = n . (sum_i w_i p_i) - t_c >= 0,   w = (1, -b0, -b1, -b2),
+// with q = b0 a + b1 b + b2 c the triangle's point closest to the vertex and n the unit
+// direction from q to the vertex, all taken at the start of the substep: the vertex stays on
+// the side it started on, pushed back, never through. (The form also fits edge-edge pairs,
+// weights (1 - s, s, t - 1, -t); they were built and measured: on the seed at 11 x 11 and
+// 41 x 41 they removed no intersection and cost 5x the step, so they are not in.)
+// The constraint is linear (gradient w_i n), the push is along the line between the closest
+// points and the weights sum to zero, so linear and angular momentum are conserved. Projected as a hard XPBD constraint in the
+// Gauss-Seidel sweep, serially in a fixed order. Pairs that share a vertex, or whose vertices
+// are neighbours, are skipped: across a crease folded tighter than t_c they are closer than
+// t_c by construction, and pushing them apart would only fight the fold.
+// Candidates come from a spatial hash of swept boxes, bucketed by a counting sort (O(n) time
+// and memory), rebuilt every substep.
 #include <array>
 #include <cstdint>
 #include <span>
@@ -22,27 +24,25 @@
 namespace crease {
 
 struct SelfContact {
-  uint32_t vertex;
-  std::array<uint32_t, 3> triangle;
-  Vec3f normal;               // n: from the closest point to the vertex, at the substep's start
-  std::array<float, 3> bary;  // the closest point's barycentric coordinates (sum to one)
-  float thickness;            // t_c, m
+  std::array<uint32_t, 4> particles;
+  std::array<float, 4> weights;  // sum to zero
+  Vec3f normal;                  // unit, from the second closest point to the first
+  float thickness;               // t_c, m
 };
 
-// Vertex neighbours of a sheet (CSR over global particle indices from `begin`), sorted.
-struct VertexNeighbours {
-  uint32_t begin = 0;
-  std::vector<uint32_t> start, list;
+// What self-collision needs of a sheet, in global particle indices, built once.
+struct SelfCollisionMesh {
+  uint32_t begin = 0, end = 0;  // the sheet's particles
+  std::vector<std::array<uint32_t, 3>> triangles;
+  std::vector<std::array<uint32_t, 2>> edges;  // for the hash's cell size
+  std::vector<uint32_t> neighbourStart, neighbours;  // sorted vertex neighbours (CSR from begin)
   bool adjacent(uint32_t a, uint32_t b) const;
 };
-VertexNeighbours buildVertexNeighbours(std::span<const std::array<uint32_t, 3>> triangles, uint32_t begin, uint32_t end);
+SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>> localTriangles, uint32_t begin,
+                                         uint32_t count);
 
-// Appends the contacts of one sheet (triangles in global particle indices). A vertex is not
-// tested against triangles it shares a vertex or an edge-neighbour with: across a crease
-// folded tighter than t_c those are closer than t_c by construction, and pushing them apart
-// would only fight the fold.
-void findSelfContacts(const ParticleStore& ps, std::span<const std::array<uint32_t, 3>> triangles,
-                      const VertexNeighbours& neighbours, uint32_t particleBegin, uint32_t particleEnd, float thickness,
+// Appends the vertex-triangle contacts of one sheet.
+void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness,
                       std::vector<SelfContact>& contacts);
 
 void solveSelfContacts(ParticleStore& ps, const std::vector<SelfContact>& contacts);

@@ -229,12 +229,8 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
                                 bool(desc.systems & kSystemPlasticity), bool(desc.systems & kSystemDamage)});
   w.anyPlasticity |= bool(desc.systems & kSystemPlasticity);
   w.anyDamage |= bool(desc.systems & kSystemDamage);
-  if (desc.systems & kSystemSelfCollision) {
-    std::vector<std::array<uint32_t, 3>> global(desc.triangles.size());
-    for (size_t f = 0; f < global.size(); ++f)
-      for (int k = 0; k < 3; ++k) global[f][k] = base + desc.triangles[f][k];
-    sheet.neighbours = buildVertexNeighbours(global, base, base + sheet.particleCount);
-  }
+  if (desc.systems & kSystemSelfCollision)
+    sheet.selfCollision = buildSelfCollisionMesh(desc.triangles, base, sheet.particleCount);
   w.sheets.push_back(std::move(sheet));
   w.needsBake = true;
   if (id) *id = SheetId{uint32_t(w.sheets.size() - 1), 0};
@@ -413,14 +409,7 @@ static void substep(WorldState& w, float h) {
 
   w.selfContacts.clear();
   for (const SheetRecord& s : w.sheets)
-    if (s.systems & kSystemSelfCollision) {
-      std::vector<std::array<uint32_t, 3>>& tris = w.selfTriangles;
-      tris.resize(s.triangles.size());
-      for (size_t f = 0; f < tris.size(); ++f)
-        for (int k = 0; k < 3; ++k) tris[f][k] = s.particleBegin + s.triangles[f][k];
-      findSelfContacts(ps, tris, s.neighbours, s.particleBegin, s.particleBegin + s.particleCount,
-                       s.material.collisionThickness, w.selfContacts);
-    }
+    if (s.systems & kSystemSelfCollision) findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, w.selfContacts);
 
   // 4. Solve: stretch colours, bend colours, contacts; multipliers start at zero.
   std::fill(w.edges.lambda.begin(), w.edges.lambda.end(), 0.0f);

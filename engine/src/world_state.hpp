@@ -24,7 +24,7 @@ namespace crease {
 
 struct SheetRecord {
   uint32_t particleBegin = 0, particleCount = 0;
-  VertexNeighbours neighbours;  // with self-collision only
+  SelfCollisionMesh selfCollision;  // with self-collision only
   std::vector<std::array<uint32_t, 3>> triangles;  // local indices, as given
   Material material;
   uint32_t systems = 0;
@@ -57,7 +57,6 @@ class WorldState {
   std::vector<HandleState> handles;
   std::vector<BoxContact> contacts; // rebuilt every substep
   std::vector<SelfContact> selfContacts;  // rebuilt every substep
-  std::vector<std::array<uint32_t, 3>> selfTriangles;  // scratch: a sheet's triangles in global indices
   std::vector<PlasticMaterial> plasticMaterials;  // per sheet
   bool anyPlasticity = false, anyDamage = false;
 
