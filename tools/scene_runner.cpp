@@ -97,7 +97,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
 
   std::vector<Image> strip;
   size_t nextPanel = 0;
-  std::vector<double> stepMs;
+  std::vector<double> stepMs, selfMs;
   stepMs.reserve(size_t(scene.steps));
   double maxFold = -1;
   for (int64_t k = 0; k < scene.steps; ++k) {
@@ -105,6 +105,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     const Status s = world.step(scene.dt);
     const auto t1 = std::chrono::steady_clock::now();
     stepMs.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    selfMs.push_back(world.lastStepProfile().selfCollisionMs);
     m.steps = k + 1;
     if (!s.ok()) {
       m.finite = false;
@@ -136,6 +137,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     if (options.progress) options.progress(k + 1, scene.steps);
   }
   m.msPerStep = median(stepMs);
+  m.selfCollisionMsPerStep = median(selfMs);
   const SheetMeasures end = world.measure(sheet);
   m.finite = m.finite && end.finite;
   m.maxEdgeStrain = end.maxEdgeStrain;
@@ -181,6 +183,7 @@ std::string metricsToJson(const Metrics& m) {
   j["iterations"] = m.iterations;
   j["method"] = m.method;
   j["ms_per_step"] = m.msPerStep;
+  j["self_collision_ms_per_step"] = m.selfCollisionMsPerStep;
   j["finite"] = m.finite;
   auto number = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };
   j["max_edge_strain"] = number(m.maxEdgeStrain);

@@ -27,6 +27,7 @@ struct Metrics {
   int stretchColours = 0, bendColours = 0, threads = 1, substeps = 1, iterations = 1;
   int64_t steps = 0;         // steps taken
   double msPerStep = 0;      // median over steps of World::step alone
+  double selfCollisionMsPerStep = 0;  // median over steps of its self-collision broad and narrow phase
   bool finite = true;
   Vec3 angularMomentum;
   double maxEdgeStrain = 0, rmsEdgeStrain = 0, bendingEnergy = 0, kineticEnergy = 0, maxSpeed = 0, maxDrop = 0;

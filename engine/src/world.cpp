@@ -8,6 +8,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <chrono>
 #include <thread>
 #include <type_traits>
 
@@ -381,10 +382,20 @@ static void forRange(const WorldState& w, size_t n, F&& body) {
 }
 
 // One substep of DESIGN 1.1.
+// Milliseconds since `since`, restarting it: the stages of a substep in turn.
+static double lap(std::chrono::steady_clock::time_point& since) {
+  const auto now = std::chrono::steady_clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(now - since).count();
+  since = now;
+  return ms;
+}
+
 static void substep(WorldState& w, float h) {
   const double tEnd = w.time + h;
   const float invH2 = 1.0f / (h * h);
   ParticleStore& ps = w.particles;
+  StepProfile& prof = w.profile;
+  auto clock = std::chrono::steady_clock::now();
 
   // 1. Kinematics.
   for (size_t b = 0; b < w.boxes.size(); ++b) {
@@ -395,21 +406,31 @@ static void substep(WorldState& w, float h) {
     w.boxes[b].max = w.boxRecords[b].restMax + offset;
   }
   if (!w.handles.empty()) driveHandles(ps, w.handles, tEnd);
+  prof.kinematicsMs += lap(clock);
 
   // 2. Predict.
   forRange(w, ps.size(), [&](size_t b, size_t e) { predictParticles(ps, b, e, w.gravity, h); });
+  prof.predictMs += lap(clock);
 
   // 3. Collide.
   w.contacts.clear();
   if (!w.boxes.empty())
     for (const SheetRecord& s : w.sheets)
-      if (s.systems & kSystemBoxCollision)
+      if (s.systems & kSystemBoxCollision) {
         findBoxContacts(ps, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
                         s.material.collisionThickness, 0.5f * s.material.thickness, s.material.friction, w.contacts);
-
+        ++prof.boxCollisionPasses;
+      }
+  prof.boxContacts = w.contacts.size();
+  prof.boxCollisionMs += lap(clock);
   w.selfContacts.clear();
   for (const SheetRecord& s : w.sheets)
-    if (s.systems & kSystemSelfCollision) findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, w.selfContacts);
+    if (s.systems & kSystemSelfCollision) {
+      findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, w.selfContacts);
+      ++prof.selfCollisionPasses;
+    }
+  prof.selfContacts = w.selfContacts.size();
+  prof.selfCollisionMs += lap(clock);
 
   // 4. Solve: stretch colours, bend colours, contacts; multipliers start at zero.
   std::fill(w.edges.lambda.begin(), w.edges.lambda.end(), 0.0f);
@@ -447,8 +468,11 @@ static void substep(WorldState& w, float h) {
     if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
   }
 
+  prof.solveMs += lap(clock);
+
   // 5. Update velocities and positions.
   forRange(w, ps.size(), [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });
+  prof.updateMs += lap(clock);
 
   // 6. Plasticity, then damage.
   // (A plastic sheet with bending off has no stencils, and then no rest state.)
@@ -457,6 +481,8 @@ static void substep(WorldState& w, float h) {
              [&](size_t b, size_t e) { applyPlasticity(w.stencils, ps, w.plasticMaterials, b, e); });
   if (w.anyDamage && w.stencils.hasRestState())
     forRange(w, w.stencils.size(), [&](size_t b, size_t e) { applyDamage(w.stencils, w.plasticMaterials, b, e); });
+  if (w.anyPlasticity || w.anyDamage) ++prof.plasticityPasses;
+  prof.plasticityMs += lap(clock);
   w.time = tEnd;
 }
 
@@ -465,6 +491,7 @@ Status World::step(float dt) {
   if (!std::isfinite(dt) || dt <= 0) return invalid("step dt must be positive and finite (s)");
   if (w.needsBake) bake(w);
   const float h = dt / float(w.solver.substeps);
+  w.profile = {};
   auto run = [&] {
     for (int s = 0; s < w.solver.substeps; ++s) substep(w, h);
   };
@@ -485,6 +512,7 @@ Status World::step(float dt) {
 }
 
 double World::time() const { return state_->time; }
+StepProfile World::lastStepProfile() const { return state_->profile; }
 
 WorldInfo World::info() const {
   WorldState& w = *state_;

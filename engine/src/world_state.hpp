@@ -65,6 +65,7 @@ class WorldState {
   int threads = 1;
   size_t maxParticles = 4'000'000;
   double time = 0.0;
+  StepProfile profile;  // of the last step
 
   // Set by anything that changes topology or pins; the next step recolours.
   bool needsBake = true;

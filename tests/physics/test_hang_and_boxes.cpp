@@ -99,3 +99,29 @@ TEST_CASE("box: a sheet falling onto a kinematic box lid moving up is pushed, ne
   world.copyPositions(id, x);
   for (const Vec3& p : x) CHECK(p.y >= 0.3f);  // carried on the box's top face, not left below it
 }
+
+TEST_CASE("fast_box: a thin box swept through a hanging sheet at 20 m/s pushes it and never passes through",
+          "[physics][box]") {
+  const Scene scene = loadScene(test::scenePath("fast_box.json"));
+  World world;
+  const SheetId id = buildWorld(scene, world);
+  REQUIRE(scene.boxes.size() == 1);
+  const BoxDesc& box = scene.boxes[0];
+  const float sweep = box.keys.back().offset.z;  // 0.2 m in 0.01 s
+  std::vector<Vec3> x(world.particleCount(id));
+  bool swept = false;
+  for (int64_t k = 0; k < scene.steps; ++k) {
+    REQUIRE(world.step(scene.dt).ok());
+    if (world.time() < box.keys.back().time) continue;
+    swept = true;
+    world.copyPositions(id, x);
+    for (const Vec3& p : x) {
+      const bool inFootprint = p.x > box.min.x && p.x < box.max.x && p.y > box.min.y && p.y < box.max.y;
+      if (!inFootprint) continue;
+      // Behind the box's final back face means it went through; inside means it is stuck in it.
+      CHECK(p.z >= box.max.z + sweep);
+    }
+  }
+  CHECK(swept);
+  CHECK(world.measure(id).maxEdgeStrain < 0.02);
+}

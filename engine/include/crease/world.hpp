@@ -95,6 +95,15 @@ struct SheetMeasures {
   bool finite = true;
 };
 
+// Where the last step() spent its time (ms, summed over substeps) and how often each
+// optional system ran: a system a scene does not switch on shows zero passes.
+struct StepProfile {
+  double kinematicsMs = 0, predictMs = 0, boxCollisionMs = 0, selfCollisionMs = 0, solveMs = 0, updateMs = 0,
+         plasticityMs = 0;
+  int64_t boxCollisionPasses = 0, selfCollisionPasses = 0, plasticityPasses = 0;
+  size_t boxContacts = 0, selfContacts = 0;  // found in the last substep
+};
+
 class WorldState;
 
 class World {
@@ -119,6 +128,7 @@ class World {
   Status step(float dt);
 
   double time() const;
+  StepProfile lastStepProfile() const;
   WorldInfo info() const;
   size_t particleCount(SheetId sheet) const;
   // Copies a sheet's current positions (m) in the order they were given.

@@ -1,0 +1,57 @@
+// Coulomb friction against a box: a sheet on a support tilted by an angle stays put while
+// tan(angle) < mu and slides when tan(angle) > mu. The support's tilt is gravity's.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <numbers>
+
+#include "crease/grid.hpp"
+#include "crease/world.hpp"
+
+using namespace crease;
+
+namespace {
+
+// Distance (m) a 5 cm sheet travels along the slope in one second.
+double slideDistance(double angleDeg, float mu) {
+  World world;
+  GridDesc g;
+  g.sizeX = g.sizeZ = 0.05f, g.resolutionX = g.resolutionZ = 6, g.origin = {-0.025f, 0.0f, -0.025f};
+  GridMesh mesh;
+  REQUIRE(makeGrid(g, &mesh).ok());
+  SheetDesc s;
+  s.positions = mesh.positions;
+  s.triangles = mesh.triangles;
+  s.material.friction = 0.0f;  // the box's coefficient decides
+  s.systems = kSystemStretch | kSystemBend | kSystemBoxCollision;
+  SheetId id;
+  REQUIRE(world.addSheet(s, &id).ok());
+  BoxDesc b;
+  b.min = {-1, -0.1f, -1}, b.max = {1, 0, 1}, b.friction = mu;
+  REQUIRE(world.addBox(b, nullptr).ok());
+  const double a = angleDeg * std::numbers::pi / 180;
+  REQUIRE(world.setGravity({float(9.81 * std::sin(a)), float(-9.81 * std::cos(a)), 0}).ok());
+  SolverSettings solver;
+  solver.iterations = 10;
+  REQUIRE(world.setSolver(solver).ok());
+  std::vector<Vec3> before(world.particleCount(id)), after(before.size());
+  for (int k = 0; k < 10; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());  // settle onto the support
+  world.copyPositions(id, before);
+  for (int k = 0; k < 60; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
+  world.copyPositions(id, after);
+  double moved = 0;
+  for (size_t i = 0; i < after.size(); ++i) moved = std::max(moved, double(after[i].x - before[i].x));
+  return moved;
+}
+
+}  // namespace
+
+TEST_CASE("friction: a sheet on a tilted support holds below the friction angle and slides above it",
+          "[physics][friction]") {
+  const float mu = 0.5f;  // friction angle atan(0.5) = 26.6 degrees
+  CHECK(slideDistance(20.0, mu) < 1e-4);
+  CHECK(slideDistance(25.0, mu) < 1e-4);
+  // Above it the sheet accelerates at g (sin a - mu cos a): 0.92 m/s^2 at 30 degrees, so
+  // about 0.46 m in a second; at least half of that.
+  CHECK(slideDistance(30.0, mu) > 0.5 * 0.5 * 9.81 * (std::sin(0.5236) - mu * std::cos(0.5236)));
+  CHECK(slideDistance(45.0, mu) > slideDistance(30.0, mu));
+}
