@@ -434,6 +434,7 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file, con
 
 Scene loadScene(const std::filesystem::path& file, const std::vector<std::string>& overrides, size_t maxParticles) {
   std::error_code ec;
+  if (std::filesystem::is_directory(file, ec)) throw SceneError(file.string() + ": is a directory, not a scene file");
   if (!std::filesystem::is_regular_file(file, ec)) throw SceneError(file.string() + ": no such scene file");
   std::ifstream in(file, std::ios::binary);
   if (!in) throw SceneError(file.string() + ": cannot read the scene file");

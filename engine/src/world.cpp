@@ -78,7 +78,7 @@ void permute(const std::vector<uint32_t>& order, Fields&... fields) {
 
 SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
 
-SweepRanges toRanges(const Colouring& c) { return {c.colourStart, c.colours, c.hasOverflow}; }
+SweepRanges toRanges(const Colouring& c) { return {c.colourStart, c.colours, c.hasOverflow, c.lowerBound}; }
 
 }  // namespace
 
@@ -422,7 +422,7 @@ static void substep(WorldState& w, float h) {
         ++prof.boxCollisionPasses;
       }
   prof.boxContacts = w.contacts.size();
-  prof.boxCollisionMs += lap(clock);
+  if (prof.boxCollisionPasses > 0) prof.boxCollisionMs += lap(clock);  // a skipped stage's time goes to the next
   w.selfContacts.clear();
   for (const SheetRecord& s : w.sheets)
     if (s.systems & kSystemSelfCollision) {
@@ -430,7 +430,7 @@ static void substep(WorldState& w, float h) {
       ++prof.selfCollisionPasses;
     }
   prof.selfContacts = w.selfContacts.size();
-  prof.selfCollisionMs += lap(clock);
+  if (prof.selfCollisionPasses > 0) prof.selfCollisionMs += lap(clock);
 
   // 4. Solve: stretch colours, bend colours, contacts; multipliers start at zero.
   std::fill(w.edges.lambda.begin(), w.edges.lambda.end(), 0.0f);
@@ -481,8 +481,10 @@ static void substep(WorldState& w, float h) {
              [&](size_t b, size_t e) { applyPlasticity(w.stencils, ps, w.plasticMaterials, b, e); });
   if (w.anyDamage && w.stencils.hasRestState())
     forRange(w, w.stencils.size(), [&](size_t b, size_t e) { applyDamage(w.stencils, w.plasticMaterials, b, e); });
-  if (w.anyPlasticity || w.anyDamage) ++prof.plasticityPasses;
-  prof.plasticityMs += lap(clock);
+  if (w.anyPlasticity || w.anyDamage) {
+    ++prof.plasticityPasses;
+    prof.plasticityMs += lap(clock);
+  }
   w.time = tEnd;
 }
 
@@ -523,6 +525,8 @@ WorldInfo World::info() const {
   i.stencils = w.stencils.size();
   i.stretchColours = w.stretchSweep.colours;
   i.bendColours = w.bendSweep.colours;
+  i.stretchColourBound = w.stretchSweep.lowerBound;
+  i.bendColourBound = w.bendSweep.lowerBound;
   i.threads = w.threads;
   return i;
 }

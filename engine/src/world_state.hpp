@@ -41,6 +41,7 @@ struct SweepRanges {
   std::vector<uint32_t> start;  // range r is [start[r], start[r+1])
   int colours = 0;
   bool hasOverflow = false;
+  int lowerBound = 0;  // the most constraints writing one particle
 };
 
 class WorldState {

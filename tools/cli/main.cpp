@@ -40,19 +40,19 @@ int main(int argc, char** argv) {
     c->add_option("scene", sceneFile, "scene file (JSON)")->required();
     c->add_option("--set", overrides, "override a scene field: key.path=value (value parsed as JSON, else a string)");
     c->add_option("--max-particles", maxParticles, "refuse scenes with more particles than this")
-        ->check(CLI::PositiveNumber);
+        ->check(CLI::Range(size_t(1), size_t(1) << 40));
   };
   CLI::App* run = app.add_subcommand("run", "simulate a scene and write DIR/metrics.json");
   addSceneOptions(run);
   run->add_option("--out", outDir, "output directory (default out/<scene name>)");
-  run->add_option("--threads", threads, "worker threads (0 = all hardware threads)")->check(CLI::NonNegativeNumber);
+  run->add_option("--threads", threads, "worker threads (0 = all hardware threads)")->check(CLI::Range(0, 4096));
   run->add_flag("--obj", obj, "write every step as DIR/frames/frame_NNNNN.obj");
   run->add_flag("--png", png, "write a picture of the final state as DIR/final.png");
   run->add_option("--png-every", pngEvery, "also write a picture every N steps as DIR/frames/frame_NNNNN.png")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(int64_t(1), int64_t(1) << 40));
   run->add_option("--png-at", pngAt, "times (s) to picture side by side in DIR/strip.png, e.g. --png-at 1,1.8,4")
       ->delimiter(',')
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 1e9));
   run->add_flag("--quiet", quiet, "no progress output");
   CLI::App* info = app.add_subcommand("info", "print mesh, constraint and colour counts and the systems switched on");
   addSceneOptions(info);
@@ -83,7 +83,8 @@ int main(int argc, char** argv) {
                 << "triangles  " << scene.sheet.triangles.size() << "\n"
                 << "edges      " << i.edges << " (stretch constraints)\n"
                 << "stencils   " << i.stencils << " (bending constraints)\n"
-                << "colours    stretch " << i.stretchColours << ", bend " << i.bendColours << "\n"
+                << "colours    stretch " << i.stretchColours << " (lower bound " << i.stretchColourBound << "), bend "
+                << i.bendColours << " (lower bound " << i.bendColourBound << ")\n"
                 << "pins       " << scene.pins.size() << "\n"
                 << "handles    " << scene.handles.size() << "\n"
                 << "boxes      " << scene.boxes.size() << "\n"

@@ -76,7 +76,8 @@ struct HandleDesc {
 
 struct WorldInfo {
   size_t particles = 0, edges = 0, stencils = 0;
-  int stretchColours = 0, bendColours = 0;  // 0 with serial Gauss-Seidel
+  int stretchColours = 0, bendColours = 0;  // 0 with serial Gauss-Seidel and Jacobi
+  int stretchColourBound = 0, bendColourBound = 0;  // lower bounds (most constraints on one particle)
   int threads = 1;
 };
 
