@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <numeric>
 #include <string>
 #include <chrono>
 #include <thread>
@@ -108,6 +109,42 @@ static void addRestState(WorldState& w, size_t s, uint32_t sheet) {
   w.stencils.restCurvature.push_back(float(f.theta / d));
 }
 
+// 21 bits of v spread to every third bit (for 3-D Morton codes).
+static uint64_t spreadBits(uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffull;
+  v = (v | v << 16) & 0x1f0000ff0000ffull;
+  v = (v | v << 8) & 0x100f00f00f00f00full;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ull;
+  v = (v | v << 2) & 0x1249249249249249ull;
+  return v;
+}
+
+// A particle order that keeps the particles of nearby constraints near in memory: the
+// Z-order (Morton) curve of the rest positions. Returned only when the given order is much
+// worse (mean index gap across edges more than twice the curve's): a generated grid's rows
+// are already local and stay as they are. Empty = keep the given order.
+static std::vector<uint32_t> localityOrder(std::span<const Vec3> x, std::span<const std::array<uint32_t, 2>> edges) {
+  Vec3f lo = Vec3f::Constant(INFINITY), hi = Vec3f::Constant(-INFINITY);
+  for (const Vec3& p : x) lo = lo.cwiseMin(toF(p)), hi = hi.cwiseMax(toF(p));
+  const Vec3f scale = (hi - lo).cwiseMax(Vec3f::Constant(1e-12f)).cwiseInverse() * float((1 << 21) - 1);
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(x.size());
+  for (uint32_t i = 0; i < x.size(); ++i) {
+    const Vec3f q = (toF(x[i]) - lo).cwiseProduct(scale);
+    keyed[i] = {spreadBits(uint64_t(q.x())) | spreadBits(uint64_t(q.y())) << 1 | spreadBits(uint64_t(q.z())) << 2, i};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<uint32_t> order(x.size()), slot(x.size());
+  for (uint32_t k = 0; k < x.size(); ++k) order[k] = keyed[k].second, slot[keyed[k].second] = k;
+  double given = 0, curve = 0;
+  for (const auto& [a, b] : edges) {
+    given += std::abs(double(a) - double(b));
+    curve += std::abs(double(slot[a]) - double(slot[b]));
+  }
+  if (given <= 2.0 * curve) return {};
+  return order;
+}
+
 World::World() : state_(std::make_unique<WorldState>()) {}
 World::~World() = default;
 
@@ -159,16 +196,47 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   SheetRecord sheet;
   sheet.particleBegin = uint32_t(w.particles.size());
   sheet.particleCount = uint32_t(desc.positions.size());
+  // Renumber a badly ordered mesh for locality (validation above spoke of the caller's
+  // numbering); the sheet keeps the map, and the API speaks the caller's numbering throughout.
+  std::vector<Vec3> remapped;
+  const std::vector<Vec3>* restPositions = &desc.positions;
   sheet.triangles = desc.triangles;
+  sheet.originalOf = localityOrder(desc.positions, topo.edges);
+  if (!sheet.originalOf.empty()) {
+    const std::vector<uint32_t>& order = sheet.originalOf;
+    sheet.slotOf.resize(order.size());
+    for (uint32_t k = 0; k < order.size(); ++k) sheet.slotOf[order[k]] = k;
+    const std::vector<uint32_t>& slot = sheet.slotOf;
+    remapped.resize(order.size());
+    std::vector<float> area(order.size());
+    for (uint32_t k = 0; k < order.size(); ++k) remapped[k] = desc.positions[order[k]], area[k] = topo.vertexArea[order[k]];
+    topo.vertexArea.swap(area);
+    restPositions = &remapped;
+    for (auto& t : sheet.triangles)
+      for (uint32_t& v : t) v = slot[v];
+    // Constraints in the new order too: edges by their ends, stencils by their hinge.
+    std::vector<uint32_t> byKey(topo.edges.size());
+    for (auto& e : topo.edges) e = {slot[e[0]], slot[e[1]]};
+    std::iota(byKey.begin(), byKey.end(), 0u);
+    auto edgeKey = [](const std::array<uint32_t, 2>& e) { return std::make_pair(std::min(e[0], e[1]), std::max(e[0], e[1])); };
+    std::sort(byKey.begin(), byKey.end(), [&](uint32_t a, uint32_t b) { return edgeKey(topo.edges[a]) < edgeKey(topo.edges[b]); });
+    permute(byKey, topo.edges, topo.edgeArea);
+    for (auto& st : topo.stencils)
+      for (uint32_t& v : st) v = slot[v];
+    std::sort(topo.stencils.begin(), topo.stencils.end(), [&](const auto& a, const auto& b) {
+      return edgeKey({a[0], a[1]}) < edgeKey({b[0], b[1]});
+    });
+  }
+  const std::vector<Vec3>& positions = *restPositions;
   sheet.material = desc.material;
   sheet.systems = desc.systems;
   const uint32_t base = sheet.particleBegin;
 
   ParticleStore& ps = w.particles;
-  ps.resize(base + desc.positions.size());
+  ps.resize(base + positions.size());
   w.pinned.resize(ps.size(), 0);
-  for (size_t i = 0; i < desc.positions.size(); ++i) {
-    const Vec3f x = toF(desc.positions[i]);
+  for (size_t i = 0; i < positions.size(); ++i) {
+    const Vec3f x = toF(positions[i]);
     ps.position[base + i] = ps.rest[base + i] = x;
     ps.predicted[base + i] = Vec4f(x.x(), x.y(), x.z(), float(1.0 / (double(desc.material.density) * topo.vertexArea[i])));
     ps.velocity[base + i] = Vec3f::Zero();
@@ -176,7 +244,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
 
   topo.vertexArea = {};  // consumed: free each piece of the topology as soon as it is used
   double lengthSum = 0;
-  for (const auto& e : topo.edges) lengthSum += (toF(desc.positions[e[0]]) - toF(desc.positions[e[1]])).norm();
+  for (const auto& e : topo.edges) lengthSum += (toF(positions[e[0]]) - toF(positions[e[1]])).norm();
   sheet.meanEdgeLength = float(lengthSum / double(topo.edges.size()));
   if (sheet.material.collisionThickness == 0)
     sheet.material.collisionThickness = std::max(0.25f * sheet.meanEdgeLength, sheet.material.thickness);
@@ -190,7 +258,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     w.edges.reserve(w.edges.size() + topo.edges.size());
     for (size_t e = 0; e < topo.edges.size(); ++e) {
       const auto [a, b] = topo.edges[e];
-      const double length = (toF(desc.positions[a]) - toF(desc.positions[b])).cast<double>().norm();
+      const double length = (toF(positions[a]) - toF(positions[b])).cast<double>().norm();
       w.edges.particles.push_back({base + a, base + b});
       w.edges.restLength.push_back(float(length));
       // Per-unit-sheet compliance alpha_s: energy density k_s/2 eps^2 with k_s = 1/alpha_s
@@ -206,7 +274,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   const bool plastic = desc.systems & (kSystemPlasticity | kSystemDamage);
   if ((desc.systems & kSystemBend) && desc.material.bendingStiffness > 0) {
     w.stencils.reserve(w.stencils.size() + topo.stencils.size());
-    auto restD = [&](uint32_t i) { return toF(desc.positions[i]).cast<double>().eval(); };
+    auto restD = [&](uint32_t i) { return toF(positions[i]).cast<double>().eval(); };
     // A rest mesh that is not flat keeps its shape: its rest angles start the rest state.
     bool curved = false;
     for (const auto& st : topo.stencils)
@@ -231,7 +299,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   w.anyPlasticity |= bool(desc.systems & kSystemPlasticity);
   w.anyDamage |= bool(desc.systems & kSystemDamage);
   if (desc.systems & kSystemSelfCollision)
-    sheet.selfCollision = buildSelfCollisionMesh(desc.triangles, base, sheet.particleCount);
+    sheet.selfCollision = buildSelfCollisionMesh(sheet.triangles, base, sheet.particleCount);
   w.sheets.push_back(std::move(sheet));
   w.needsBake = true;
   if (id) *id = SheetId{uint32_t(w.sheets.size() - 1), 0};
@@ -251,7 +319,7 @@ Status World::pin(SheetId id, std::span<const uint32_t> particles) {
       return invalid("pin particle " + std::to_string(i) + " is out of range (the sheet has " +
                      std::to_string(sheet->particleCount) + ")");
   for (uint32_t local : particles) {
-    const uint32_t i = sheet->particleBegin + local;
+    const uint32_t i = sheet->particleBegin + sheet->slot(local);
     w.particles.setInverseMass(i, 0.0f);
     w.particles.velocity[i] = Vec3f::Zero();
     w.pinned[i] = 1;
@@ -290,7 +358,7 @@ Status World::addHandle(const HandleDesc& desc, HandleId* id) {
     if (local >= sheet->particleCount)
       return invalid("handle particle " + std::to_string(local) + " is out of range (the sheet has " +
                      std::to_string(sheet->particleCount) + ")");
-    const uint32_t i = sheet->particleBegin + local;
+    const uint32_t i = sheet->particleBegin + sheet->slot(local);
     for (const HandleState& other : w.handles)
       if (other.driving && std::find(other.particles.begin(), other.particles.end(), i) != other.particles.end())
         return invalid("handle particle " + std::to_string(local) + " is already driven by another handle");
@@ -545,7 +613,7 @@ static Status copyField(const WorldState& w, SheetId id, const std::vector<Vec3f
   const SheetRecord* s = findSheet(w, id);
   if (!s) return Status::error(StatusCode::kStaleId, "no such sheet");
   if (out.size() < s->particleCount) return invalid("output buffer is smaller than the sheet's particle count");
-  for (uint32_t i = 0; i < s->particleCount; ++i) out[i] = toV(field[s->particleBegin + i]);
+  for (uint32_t i = 0; i < s->particleCount; ++i) out[i] = toV(field[s->particleBegin + s->slot(i)]);
   return Status::success();
 }
 
@@ -560,7 +628,8 @@ Status World::copyTriangles(SheetId id, std::span<std::array<uint32_t, 3>> out) 
   const SheetRecord* s = findSheet(*state_, id);
   if (!s) return Status::error(StatusCode::kStaleId, "no such sheet");
   if (out.size() < s->triangles.size()) return invalid("output buffer is smaller than the sheet's triangle count");
-  std::copy(s->triangles.begin(), s->triangles.end(), out.begin());
+  for (size_t f = 0; f < s->triangles.size(); ++f)
+    for (int k = 0; k < 3; ++k) out[f][k] = s->originalOf.empty() ? s->triangles[f][k] : s->originalOf[s->triangles[f][k]];
   return Status::success();
 }
 

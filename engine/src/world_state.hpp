@@ -24,8 +24,12 @@ namespace crease {
 
 struct SheetRecord {
   uint32_t particleBegin = 0, particleCount = 0;
+  // Particle renumbering for locality (empty: the caller's order is kept). slotOf maps the
+  // caller's vertex index to its slot after particleBegin, originalOf the other way.
+  std::vector<uint32_t> slotOf, originalOf;
+  uint32_t slot(uint32_t local) const { return slotOf.empty() ? local : slotOf[local]; }
   SelfCollisionMesh selfCollision;  // with self-collision only
-  std::vector<std::array<uint32_t, 3>> triangles;  // local indices, as given
+  std::vector<std::array<uint32_t, 3>> triangles;  // slot indices (the caller's when not renumbered)
   Material material;
   uint32_t systems = 0;
   float meanEdgeLength = 0;  // m, of the rest mesh

@@ -84,3 +84,60 @@ TEST_CASE("world: bad arguments leave the world unchanged", "[unit][world]") {
   CHECK(world.info().edges == info.edges);
   CHECK(world.state().particles.inverseMass(3) > 0);  // the half-valid pin list pinned nothing
 }
+
+TEST_CASE("world: a badly ordered mesh is renumbered for locality and the API keeps the caller's numbering",
+          "[unit][world][locality]") {
+  GridDesc g;
+  g.sizeX = g.sizeZ = 0.2f, g.resolutionX = g.resolutionZ = 32, g.origin = {0, 1, 0};
+  GridMesh m;
+  REQUIRE(makeGrid(g, &m).ok());
+  // The same sheet with its vertices in a scrambled order: vertex perm[k] of the grid is
+  // vertex k of the scrambled mesh.
+  const uint32_t n = uint32_t(m.positions.size());
+  std::vector<uint32_t> perm(n), inverse(n);
+  for (uint32_t k = 0; k < n; ++k) perm[k] = (k * 7919u) % n;  // 7919 is prime, n = 1024: a bijection
+  for (uint32_t k = 0; k < n; ++k) inverse[perm[k]] = k;
+  SheetDesc ordered, scrambled;
+  ordered.positions = m.positions;
+  ordered.triangles = m.triangles;
+  for (uint32_t k = 0; k < n; ++k) scrambled.positions.push_back(m.positions[perm[k]]);
+  for (const auto& t : m.triangles) scrambled.triangles.push_back({inverse[t[0]], inverse[t[1]], inverse[t[2]]});
+
+  World a, b;
+  SheetId ia, ib;
+  REQUIRE(a.addSheet(ordered, &ia).ok());
+  REQUIRE(b.addSheet(scrambled, &ib).ok());
+  CHECK(a.state().sheets[0].originalOf.empty());     // a grid's rows are already local
+  CHECK_FALSE(b.state().sheets[0].originalOf.empty()); // the scrambled order is not
+  const uint32_t pinsA[2] = {0, 31}, pinsB[2] = {inverse[0], inverse[31]};
+  REQUIRE(a.pin(ia, pinsA).ok());
+  REQUIRE(b.pin(ib, pinsB).ok());
+  SolverSettings converged;  // so the motion does not depend on the constraint order
+  converged.iterations = 100;
+  converged.substeps = 4;
+  REQUIRE(a.setSolver(converged).ok());
+  REQUIRE(b.setSolver(converged).ok());
+  CHECK(b.info().stretchColours <= a.info().stretchColours);
+  CHECK(b.info().bendColours <= a.info().bendColours + 1);
+  for (int k = 0; k < 20; ++k) {
+    REQUIRE(a.step(1.0f / 60.0f).ok());
+    REQUIRE(b.step(1.0f / 60.0f).ok());
+  }
+  std::vector<Vec3> xa(n), xb(n);
+  a.copyPositions(ia, xa);
+  b.copyPositions(ib, xb);
+  double worst = 0;
+  for (uint32_t k = 0; k < n; ++k) {
+    const Vec3& p = xb[k];
+    const Vec3& q = xa[perm[k]];
+    worst = std::max(worst, double(std::hypot(p.x - q.x, p.y - q.y, p.z - q.z)));
+  }
+  CHECK(worst < 1e-3);  // m: the same motion (constraint order differs, so not the same bits)
+  CHECK(xb[inverse[0]].y == 1.0f);  // the pinned corner, in the caller's numbering
+  std::vector<std::array<uint32_t, 3>> tris(b.triangleCount(ib));
+  REQUIRE(b.copyTriangles(ib, tris).ok());
+  CHECK(tris == scrambled.triangles);
+  std::vector<Vec3> rest(n);
+  b.copyRestPositions(ib, rest);
+  for (uint32_t k = 0; k < n; ++k) CHECK(rest[k].x == scrambled.positions[k].x);
+}
