@@ -43,21 +43,21 @@ std::array<float, 3> closestPointOnTriangle(const Vec3f& p, const Vec3f& a, cons
 class SweptHash {
  public:
   SweptHash(std::vector<Vec3f> lo, std::vector<Vec3f> hi, float cell) : lo_(std::move(lo)), hi_(std::move(hi)), cell_(cell) {
-    uint32_t size = 1;
+    size_t size = 1;
     while (size < 2 * lo_.size()) size <<= 1;
-    mask_ = size - 1;
+    mask_ = uint32_t(size - 1);
     start_.assign(size + 1, 0);
     for (uint32_t f = 0; f < lo_.size(); ++f) forCells(lo_[f], hi_[f], [&](uint32_t b) { ++start_[b + 1]; });
-    for (uint32_t b = 0; b < size; ++b) start_[b + 1] += start_[b];
+    for (size_t b = 0; b < size; ++b) start_[b + 1] += start_[b];
     items_.resize(start_.back());
-    std::vector<uint32_t> cursor(start_.begin(), start_.end() - 1);
+    std::vector<size_t> cursor(start_.begin(), start_.end() - 1);
     for (uint32_t f = 0; f < lo_.size(); ++f) forCells(lo_[f], hi_[f], [&](uint32_t b) { items_[cursor[b]++] = f; });
   }
   // Primitives whose box overlaps [lo, hi], sorted, each once.
   void query(const Vec3f& lo, const Vec3f& hi, std::vector<uint32_t>& out) const {
     out.clear();
     forCells(lo, hi, [&](uint32_t b) {
-      for (uint32_t k = start_[b]; k < start_[b + 1]; ++k) {
+      for (size_t k = start_[b]; k < start_[b + 1]; ++k) {
         const uint32_t f = items_[k];
         if ((lo.array() <= hi_[f].array()).all() && (hi.array() >= lo_[f].array()).all()) out.push_back(f);
       }
@@ -67,13 +67,14 @@ class SweptHash {
   }
 
  private:
-  // A box over more cells than this has moved absurdly far in one substep (a diverging
-  // state, or a non-finite one): it is left out rather than looped over.
-  static constexpr int64_t kMaxCells = 512;
+  // A box over more cells than this (a triangle a hundred times the mean size, or one that
+  // moved absurdly far in one substep: a diverging state) is left out rather than looped over.
+  static constexpr int64_t kMaxCells = 1 << 14;
   template <class F>
   void forCells(const Vec3f& lo, const Vec3f& hi, F&& visit) const {
     if (!lo.allFinite() || !hi.allFinite()) return;
     const Eigen::Array3f a = (lo / cell_).array().floor(), b = (hi / cell_).array().floor();
+    if (!((a.abs() < 1e15f).all() && (b.abs() < 1e15f).all())) return;  // cell indices must fit int64
     if (((b - a + 1).prod()) > float(kMaxCells)) return;
     for (int64_t i = int64_t(a.x()); i <= int64_t(b.x()); ++i)
       for (int64_t j = int64_t(a.y()); j <= int64_t(b.y()); ++j)
@@ -83,7 +84,8 @@ class SweptHash {
   std::vector<Vec3f> lo_, hi_;
   float cell_;
   uint32_t mask_ = 0;
-  std::vector<uint32_t> start_, items_;
+  std::vector<size_t> start_;
+  std::vector<uint32_t> items_;
 };
 
 }  // namespace
@@ -158,7 +160,7 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         const std::array<float, 3> w = closestPointOnTriangle(x, a, b, c);
         const Vec3f gap = x - (w[0] * a + w[1] * b + w[2] * c);
         const float distance = gap.norm();
-        if (distance > reach) continue;
+        if (!(distance <= reach)) continue;  // also drops a NaN from a degenerate triangle
         // A vertex on the surface takes the triangle's normal, on the side it comes from.
         const float side = n.dot(gap) != 0.0f ? (n.dot(gap) > 0 ? 1.0f : -1.0f) : (n.dot(Vec3f(ps.p(v)) - x) <= 0 ? 1.0f : -1.0f);
         const Vec3f direction = distance > 1e-3f * thickness ? Vec3f(gap / distance) : Vec3f(side * n.normalized());

@@ -26,6 +26,8 @@ bool parseIndex(const std::string& token, long vertexCount, uint32_t* out) {
 
 ObjMesh loadObj(const std::filesystem::path& file, size_t maxVertices) {
   const std::string name = file.string();
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec)) throw SceneError(name + ": is a directory, not a mesh file");
   std::ifstream in(file);
   if (!in) throw SceneError(name + ": cannot open the mesh file");
   ObjMesh mesh;

@@ -127,7 +127,8 @@ static uint64_t spreadBits(uint64_t v) {
 static std::vector<uint32_t> localityOrder(std::span<const Vec3> x, std::span<const std::array<uint32_t, 2>> edges) {
   Vec3f lo = Vec3f::Constant(INFINITY), hi = Vec3f::Constant(-INFINITY);
   for (const Vec3& p : x) lo = lo.cwiseMin(toF(p)), hi = hi.cwiseMax(toF(p));
-  const Vec3f scale = (hi - lo).cwiseMax(Vec3f::Constant(1e-12f)).cwiseInverse() * float((1 << 21) - 1);
+  // One scale for all axes: a nearly flat sheet's relief gets the few bits it deserves.
+  const Vec3f scale = Vec3f::Constant(float((1 << 21) - 1) / std::max((hi - lo).maxCoeff(), 1e-12f));
   std::vector<std::pair<uint64_t, uint32_t>> keyed(x.size());
   for (uint32_t i = 0; i < x.size(); ++i) {
     const Vec3f q = (toF(x[i]) - lo).cwiseProduct(scale);
@@ -549,7 +550,7 @@ static void substep(WorldState& w, float h) {
              [&](size_t b, size_t e) { applyPlasticity(w.stencils, ps, w.plasticMaterials, b, e); });
   if (w.anyDamage && w.stencils.hasRestState())
     forRange(w, w.stencils.size(), [&](size_t b, size_t e) { applyDamage(w.stencils, w.plasticMaterials, b, e); });
-  if (w.anyPlasticity || w.anyDamage) {
+  if ((w.anyPlasticity || w.anyDamage) && w.stencils.hasRestState()) {
     ++prof.plasticityPasses;
     prof.plasticityMs += lap(clock);
   }
@@ -572,10 +573,14 @@ Status World::step(float dt) {
   const ParticleStore& ps = w.particles;
   for (size_t i = 0; i < ps.size(); ++i)
     if (!ps.position[i].allFinite()) {
-      for (size_t s = 0; s < w.sheets.size(); ++s)
-        if (i >= w.sheets[s].particleBegin && i < w.sheets[s].particleBegin + w.sheets[s].particleCount)
-          return Status::error(StatusCode::kNonFinite, "particle " + std::to_string(i - w.sheets[s].particleBegin) +
-                                                           " of sheet " + std::to_string(s) + " became non-finite");
+      for (size_t s = 0; s < w.sheets.size(); ++s) {
+        const SheetRecord& sheet = w.sheets[s];
+        if (i < sheet.particleBegin || i >= sheet.particleBegin + sheet.particleCount) continue;
+        const uint32_t slot = uint32_t(i - sheet.particleBegin);  // named in the caller's numbering
+        const uint32_t local = sheet.originalOf.empty() ? slot : sheet.originalOf[slot];
+        return Status::error(StatusCode::kNonFinite,
+                             "particle " + std::to_string(local) + " of sheet " + std::to_string(s) + " became non-finite");
+      }
       return Status::error(StatusCode::kNonFinite, "particle " + std::to_string(i) + " became non-finite");
     }
   return Status::success();

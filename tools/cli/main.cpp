@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -100,6 +101,11 @@ int main(int argc, char** argv) {
     options.writeObj = obj;
     options.writePng = png;
     options.pngEvery = pngEvery;
+    for (double t : pngAt)
+      if (!std::isfinite(t)) {
+        std::cerr << "crease: --png-at: times must be finite numbers of seconds\n";
+        return kExitBadInput;
+      }
     options.pngAt = pngAt;
     std::sort(options.pngAt.begin(), options.pngAt.end());
     const bool showProgress = !quiet && isatty(STDERR_FILENO);
