@@ -4,6 +4,7 @@ project(crease VERSION 0.1.0 LANGUAGES CXX)
 option(CREASE_BUILD_TESTS "Build the Catch2 test suite (crease_tests)" ON)
 option(CREASE_BUILD_BENCHMARKS "Build the Google Benchmark suite (crease_bench)" ON)
 option(CREASE_BUILD_TOOLS "Build the crease command line" ON)
+set(CREASE_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, address (ASan + UBSan) or thread (TSan)")
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -15,6 +16,15 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 # Same bits on every build: no fused multiply-add contraction, no fast-math.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
+if(CREASE_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(CREASE_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread)
+  add_link_options(-fsanitize=thread)
+elseif(NOT CREASE_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "CREASE_SANITIZE must be empty, address or thread")
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
