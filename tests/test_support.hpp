@@ -8,10 +8,31 @@
 #include <fstream>
 #include <string>
 
+#include <catch2/catch.hpp>
+
+#include "crease/grid.hpp"
 #include "tools/scene.hpp"
 #include "tools/scene_runner.hpp"
 
 namespace crease::test {
+
+// A generated sheet ready for World::addSheet.
+inline SheetDesc gridSheet(const GridDesc& grid, uint32_t systems = kSystemStretch | kSystemBend) {
+  GridMesh mesh;
+  REQUIRE(makeGrid(grid, &mesh).ok());
+  SheetDesc s;
+  s.positions = std::move(mesh.positions);
+  s.triangles = std::move(mesh.triangles);
+  s.systems = systems;
+  return s;
+}
+
+// A square grid of n x n particles, `size` metres wide, its (x min, z min) corner at origin.
+inline GridDesc squareGrid(float size, int n, Vec3 origin = {}) {
+  GridDesc g;
+  g.sizeX = g.sizeZ = size, g.resolutionX = g.resolutionZ = n, g.origin = origin;
+  return g;
+}
 
 inline std::filesystem::path sourceDir() { return CREASE_SOURCE_DIR; }
 inline std::filesystem::path scenePath(const std::string& name) { return sourceDir() / "tools" / "scenes" / name; }

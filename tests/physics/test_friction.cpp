@@ -6,6 +6,7 @@
 
 #include "crease/grid.hpp"
 #include "crease/world.hpp"
+#include "test_support.hpp"
 
 using namespace crease;
 
@@ -14,15 +15,9 @@ namespace {
 // Distance (m) a 5 cm sheet travels along the slope in one second.
 double slideDistance(double angleDeg, float mu) {
   World world;
-  GridDesc g;
-  g.sizeX = g.sizeZ = 0.05f, g.resolutionX = g.resolutionZ = 6, g.origin = {-0.025f, 0.0f, -0.025f};
-  GridMesh mesh;
-  REQUIRE(makeGrid(g, &mesh).ok());
-  SheetDesc s;
-  s.positions = mesh.positions;
-  s.triangles = mesh.triangles;
+  SheetDesc s = test::gridSheet(test::squareGrid(0.05f, 6, {-0.025f, 0.0f, -0.025f}),
+                                kSystemStretch | kSystemBend | kSystemBoxCollision);
   s.material.friction = 0.0f;  // the box's coefficient decides
-  s.systems = kSystemStretch | kSystemBend | kSystemBoxCollision;
   SheetId id;
   REQUIRE(world.addSheet(s, &id).ok());
   BoxDesc b;

@@ -15,13 +15,8 @@ TEST_CASE("handles: a driven corner follows its keyframes and falls freely after
   World world;
   GridDesc g;
   g.sizeX = 0.02f, g.sizeZ = 0.01f, g.resolutionX = 3, g.resolutionZ = 2, g.origin = {0, 1, 0};
-  GridMesh mesh;
-  REQUIRE(makeGrid(g, &mesh).ok());
-  SheetDesc s;
-  s.positions = mesh.positions;
-  s.triangles = mesh.triangles;
   SheetId id;
-  REQUIRE(world.addSheet(s, &id).ok());
+  REQUIRE(world.addSheet(test::gridSheet(g), &id).ok());
   HandleDesc h;
   h.sheet = id;
   h.particles = {5};

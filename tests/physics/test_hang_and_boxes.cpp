@@ -32,18 +32,9 @@ struct DropOnBox {
   Vec3 boxMin{-0.2f, -0.1f, -0.2f}, boxMax{0.2f, 0.0f, 0.2f};
 
   explicit DropOnBox(float friction = 0.5f, GridPattern pattern = GridPattern::kRegular) {
-    GridDesc g;
-    g.sizeX = g.sizeZ = 0.1f;
-    g.resolutionX = g.resolutionZ = 11;
+    GridDesc g = test::squareGrid(0.1f, 11, {-0.05f, 0.05f, -0.05f});
     g.pattern = pattern;
-    g.origin = {-0.05f, 0.05f, -0.05f};
-    GridMesh mesh;
-    REQUIRE(makeGrid(g, &mesh).ok());
-    SheetDesc s;
-    s.positions = mesh.positions;
-    s.triangles = mesh.triangles;
-    s.systems = kSystemStretch | kSystemBend | kSystemBoxCollision;
-    REQUIRE(world.addSheet(s, &sheet).ok());
+    REQUIRE(world.addSheet(test::gridSheet(g, kSystemStretch | kSystemBend | kSystemBoxCollision), &sheet).ok());
     BoxDesc b;
     b.min = boxMin, b.max = boxMax, b.friction = friction;
     REQUIRE(world.addBox(b, nullptr).ok());
@@ -79,14 +70,8 @@ TEST_CASE("box: a sheet dropped on a box never ends a step inside it and comes t
 
 TEST_CASE("box: a sheet falling onto a kinematic box lid moving up is pushed, never passed", "[physics][box]") {
   World world;
-  GridDesc g;
-  g.sizeX = g.sizeZ = 0.1f, g.resolutionX = g.resolutionZ = 6, g.origin = {-0.05f, 0.1f, -0.05f};
-  GridMesh mesh;
-  REQUIRE(makeGrid(g, &mesh).ok());
-  SheetDesc s;
-  s.positions = mesh.positions;
-  s.triangles = mesh.triangles;
-  s.systems = kSystemStretch | kSystemBend | kSystemBoxCollision;
+  const SheetDesc s = test::gridSheet(test::squareGrid(0.1f, 6, {-0.05f, 0.1f, -0.05f}),
+                                      kSystemStretch | kSystemBend | kSystemBoxCollision);
   SheetId id;
   REQUIRE(world.addSheet(s, &id).ok());
   // A 1 cm thick box sweeping upward 30 cm in one 1/60 s step.
@@ -95,7 +80,7 @@ TEST_CASE("box: a sheet falling onto a kinematic box lid moving up is pushed, ne
   b.keys = {{0.0f, {0, 0, 0}}, {1.0f / 60.0f, {0, 0.3f, 0}}};
   REQUIRE(world.addBox(b, nullptr).ok());
   REQUIRE(world.step(1.0f / 60.0f).ok());
-  std::vector<Vec3> x(mesh.positions.size());
+  std::vector<Vec3> x(s.positions.size());
   world.copyPositions(id, x);
   for (const Vec3& p : x) CHECK(p.y >= 0.3f);  // carried on the box's top face, not left below it
 }

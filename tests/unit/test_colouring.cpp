@@ -7,6 +7,7 @@
 #include "crease/world.hpp"
 #include "engine/src/world_state.hpp"
 #include "systems/colouring_system.hpp"
+#include "test_support.hpp"
 
 using namespace crease;
 
@@ -30,16 +31,10 @@ void checkValid(const std::vector<std::array<uint32_t, N>>& constraints, const s
 std::unique_ptr<World> gridWorld(GridPattern pattern, int n) {
   auto world = std::make_unique<World>();
   World& w = *world;
-  GridDesc d;
-  d.resolutionX = d.resolutionZ = n;
+  GridDesc d = test::squareGrid(0.2f, n);
   d.pattern = pattern;
-  GridMesh m;
-  REQUIRE(makeGrid(d, &m).ok());
-  SheetDesc s;
-  s.positions = m.positions;
-  s.triangles = m.triangles;
   SheetId id;
-  REQUIRE(w.addSheet(s, &id).ok());
+  REQUIRE(w.addSheet(test::gridSheet(d), &id).ok());
   const uint32_t corner = 0;
   REQUIRE(w.pin(id, std::span<const uint32_t>(&corner, 1)).ok());
   return world;

@@ -10,17 +10,7 @@ using namespace crease;
 
 namespace {
 
-SheetDesc gridSheet(int n, Vec3 origin, uint32_t systems) {
-  GridDesc g;
-  g.sizeX = g.sizeZ = 0.1f, g.resolutionX = g.resolutionZ = n, g.origin = origin;
-  GridMesh m;
-  REQUIRE(makeGrid(g, &m).ok());
-  SheetDesc s;
-  s.positions = m.positions;
-  s.triangles = m.triangles;
-  s.systems = systems;
-  return s;
-}
+SheetDesc gridSheet(int n, Vec3 origin, uint32_t systems) { return test::gridSheet(test::squareGrid(0.1f, n, origin), systems); }
 
 }  // namespace
 
