@@ -120,8 +120,8 @@ CREASE_AVX2 void solveBendingAvx2(StencilStore& ss, ParticleStore& ps, size_t be
     float* lambdas[3] = {&ss.lambdaX[s], &ss.lambdaY[s], &ss.lambdaZ[s]};
     for (int c = 0; c < 3; ++c) {
       __m256 val = _mm256_mul_ps(K.c[0], x[0].c[c]);
+      // (The scalar kernel subtracts r = 0 here: x - 0 is x bit for bit, so nothing to mirror.)
       for (int v = 1; v < 4; ++v) val = _mm256_add_ps(val, _mm256_mul_ps(K.c[v], x[v].c[c]));
-      val = _mm256_sub_ps(val, zero);  // - r (flat rest state), kept to match the scalar kernel
       const __m256 lambda = _mm256_loadu_ps(lambdas[c]);
       const __m256 dl = _mm256_and_ps(valid, _mm256_div_ps(neg(_mm256_add_ps(val, _mm256_mul_ps(at, lambda))), denom));
       for (int v = 0; v < 4; ++v) x[v].c[c] = _mm256_add_ps(x[v].c[c], _mm256_mul_ps(a[v], dl));

@@ -71,6 +71,13 @@ inline int runCli(const std::string& args, std::string* err = nullptr) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+// Builds the scene's world and runs it to the end; returns its sheet.
+inline SheetId runToEnd(const Scene& scene, World& world) {
+  const SheetId id = buildWorld(scene, world);
+  for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
+  return id;
+}
+
 inline Metrics runSceneFile(const std::string& name, const std::vector<std::string>& overrides = {}, int threads = 1) {
   const Scene scene = loadScene(scenePath(name), overrides);
   RunOptions options;

@@ -12,8 +12,7 @@ namespace {
 std::vector<Vec3> settle(const std::vector<std::string>& overrides) {
   const Scene scene = loadScene(test::scenePath("hang.json"), overrides);
   World world;
-  const SheetId id = buildWorld(scene, world);
-  for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
+  const SheetId id = test::runToEnd(scene, world);
   std::vector<Vec3> x(world.particleCount(id));
   world.copyPositions(id, x);
   return x;

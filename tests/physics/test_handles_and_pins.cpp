@@ -36,10 +36,9 @@ TEST_CASE("handles: a driven corner follows its keyframes and falls freely after
 TEST_CASE("pins: pinned particles never move", "[physics][pins]") {
   const Scene scene = loadScene(test::scenePath("hang.json"), {"duration=0.5"});
   World world;
-  const SheetId id = buildWorld(scene, world);
+  const SheetId id = test::runToEnd(scene, world);
   std::vector<Vec3> rest(world.particleCount(id)), x(rest.size());
   world.copyRestPositions(id, rest);
-  for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
   world.copyPositions(id, x);
   REQUIRE(scene.pins.size() == 2);
   for (uint32_t p : scene.pins) {

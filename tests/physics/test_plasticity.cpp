@@ -114,8 +114,7 @@ namespace {
 std::unique_ptr<World> foldedSheet(SheetId* id) {
   const Scene scene = loadScene(test::scenePath("seed_fold.json"));
   auto world = std::make_unique<World>();
-  *id = buildWorld(scene, *world);
-  for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world->step(scene.dt).ok());
+  *id = test::runToEnd(scene, *world);
   world->state().boxes.clear();
   world->state().boxRecords.clear();
   REQUIRE(world->setGravity({0, 0, 0}).ok());
@@ -226,10 +225,9 @@ TEST_CASE("plasticity: a curved rest mesh keeps its shape and does not drift or 
   const auto file = dir.write("scene.json", R"({"duration": 2, "gravity": [0, 0, 0], "sheet": {"mesh": "curved.obj"}})");
   const Scene scene = loadScene(file);
   World world;
-  const SheetId id = buildWorld(scene, world);
+  const SheetId id = test::runToEnd(scene, world);
   std::vector<Vec3> rest(world.particleCount(id)), x(rest.size());
   world.copyRestPositions(id, rest);
-  for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
   world.copyPositions(id, x);
   double worst = 0;
   for (size_t i = 0; i < x.size(); ++i)
