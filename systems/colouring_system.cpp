@@ -46,10 +46,11 @@ Colouring colourConstraintsImpl(std::span<const std::array<uint32_t, N>> constra
 
   std::vector<uint32_t> count(kOverflow + 1, 0);
   for (uint8_t c : colour) ++count[c];
-  // A tail of tiny colours (under 1/32 of the largest) is not worth a parallel pass: it joins
-  // the overflow set, solved serially after the colours.
+  // A tail of tiny colours (under 1/16 of the largest) is not worth a parallel pass: it joins
+  // the overflow set, solved serially after the colours. On `alternating` grids the greedy
+  // order leaves an 18th bend colour of 3.5% of the largest; serially it costs 0.2% of a sweep.
   const uint32_t largest = colours ? *std::max_element(count.begin(), count.begin() + colours) : 0;
-  while (colours > 1 && count[colours - 1] * 32 < largest) {
+  while (colours > 1 && count[colours - 1] * 16 < largest) {
     --colours;
     for (uint8_t& c : colour)
       if (c == colours) c = kOverflow;

@@ -600,6 +600,11 @@ WorldInfo World::info() const {
   i.bendColours = w.bendSweep.colours;
   i.stretchColourBound = w.stretchSweep.lowerBound;
   i.bendColourBound = w.bendSweep.lowerBound;
+  const auto overflow = [](const SweepRanges& r) -> size_t {
+    return r.hasOverflow ? r.start[r.colours + 1] - r.start[r.colours] : 0;
+  };
+  i.stretchOverflow = overflow(w.stretchSweep);
+  i.bendOverflow = overflow(w.bendSweep);
   i.threads = w.threads;
   return i;
 }

@@ -57,14 +57,13 @@ TEST_CASE("colouring: regular grids need at most 7 stretch and 14 bend colours",
   }
 }
 
-TEST_CASE("colouring: alternating grids need at most 8 stretch colours and bend within 2 of the bound",
-          "[unit][colouring]") {
-  for (int n : {11, 64, 256}) {
+TEST_CASE("colouring: alternating grids need at most 8 stretch and 17 bend colours", "[unit][colouring]") {
+  for (int n : {11, 64, 128, 256, 512}) {
     const Counts c = colourGrid(GridPattern::kAlternating, n);
     INFO("n = " << n);
     CHECK(c.stretch.colours <= 8);
     CHECK(c.bend.lowerBound == 16);
-    CHECK(c.bend.colours <= c.bend.lowerBound + 2);
+    CHECK(c.bend.colours <= 17);
   }
 }
 

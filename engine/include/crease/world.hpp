@@ -78,6 +78,7 @@ struct WorldInfo {
   size_t particles = 0, edges = 0, stencils = 0;
   int stretchColours = 0, bendColours = 0;  // 0 with serial Gauss-Seidel and Jacobi
   int stretchColourBound = 0, bendColourBound = 0;  // lower bounds (most constraints on one particle)
+  size_t stretchOverflow = 0, bendOverflow = 0;       // constraints in the serial overflow set
   int threads = 1;
 };
 
