@@ -32,6 +32,7 @@ find_package(TBB REQUIRED)
 # The library is crease::crease; its target is crease_engine because `crease` is the command line.
 add_library(crease_engine
   engine/src/world.cpp
+  engine/src/world_io.cpp
   engine/src/sheet_topology.cpp
   engine/src/grid.cpp
   systems/colouring_system.cpp

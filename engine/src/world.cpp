@@ -13,6 +13,7 @@
 #include <thread>
 #include <type_traits>
 
+#include "crease/tbb_arena.hpp"
 #include "engine/src/sheet_topology.hpp"
 #include "engine/src/world_state.hpp"
 #include "systems/bending_kernel.hpp"
@@ -172,7 +173,28 @@ Status World::setThreads(int threads) {
   if (threads < 0) return invalid("threads must be at least 1 (or 0 for every hardware thread)");
   const int n = threads == 0 ? int(std::max(1u, std::thread::hardware_concurrency())) : threads;
   state_->threads = n;
-  state_->arena = n > 1 ? std::make_unique<tbb::task_arena>(n) : nullptr;
+  state_->ownArena = n > 1 ? std::make_unique<tbb::task_arena>(n) : nullptr;
+  state_->arena = state_->ownArena.get();
+  state_->hostFor = {};
+  return Status::success();
+}
+
+Status World::setParallelFor(const ParallelFor& parallelFor, int workers) {
+  if (!parallelFor.run) return invalid("the parallel-for needs a run function");
+  if (workers < 1) return invalid("the parallel-for's workers must be at least 1");
+  state_->threads = workers;
+  state_->ownArena = nullptr;
+  state_->arena = nullptr;
+  state_->hostFor = parallelFor;
+  return Status::success();
+}
+
+Status setTaskArena(World& world, tbb::task_arena& arena) {
+  WorldState& w = world.state();
+  w.threads = std::max(1, arena.max_concurrency());
+  w.ownArena = nullptr;
+  w.arena = &arena;
+  w.hostFor = {};
   return Status::success();
 }
 
@@ -303,12 +325,96 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     sheet.selfCollision = buildSelfCollisionMesh(sheet.triangles, base, sheet.particleCount);
   w.sheets.push_back(std::move(sheet));
   w.needsBake = true;
-  if (id) *id = SheetId{uint32_t(w.sheets.size() - 1), 0};
+  const uint32_t slot = w.sheetIds.add(uint32_t(w.sheets.size() - 1));
+  if (id) *id = SheetId{slot, w.sheetIds.generation[slot]};
   return Status::success();
 }
 
-static const SheetRecord* findSheet(const WorldState& w, SheetId id) {
-  return id.index < w.sheets.size() && id.generation == 0 ? &w.sheets[id.index] : nullptr;
+static Status staleId(const char* what) { return Status::error(StatusCode::kStaleId, std::string("no such ") + what); }
+
+// Keeps the elements of every field whose keep flag is set, in order.
+template <class... Fields>
+static void compact(const std::vector<uint8_t>& keep, Fields&... fields) {
+  auto one = [&](auto& field) {
+    if (field.empty()) return;  // an optional field that is not in use
+    size_t out = 0;
+    for (size_t k = 0; k < field.size(); ++k)
+      if (keep[k]) field[out++] = field[k];
+    field.resize(out);
+  };
+  (one(fields), ...);
+}
+
+Status World::removeSheet(SheetId id) {
+  WorldState& w = *state_;
+  const uint32_t d = w.sheetIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("sheet");
+  const uint32_t begin = w.sheets[d].particleBegin, count = w.sheets[d].particleCount, end = begin + count;
+  const auto inSheet = [&](uint32_t i) { return i >= begin && i < end; };
+  const auto shift = [&](uint32_t& i) { i -= i >= end ? count : 0; };
+  // Its handles go with it (a handle holds particles of one sheet).
+  for (uint32_t slot = 0; slot < w.handleIds.dense.size(); ++slot) {
+    const uint32_t h = w.handleIds.dense[slot];
+    if (h == IdSlots::kFree || !inSheet(w.handles[h].particles[0])) continue;
+    w.handles.erase(w.handles.begin() + h);
+    w.handleIds.remove(slot);
+  }
+  for (HandleState& h : w.handles)
+    for (uint32_t& i : h.particles) shift(i);
+
+  ParticleStore& ps = w.particles;
+  auto eraseRange = [&](auto& field) { field.erase(field.begin() + begin, field.begin() + end); };
+  eraseRange(ps.predicted), eraseRange(ps.position), eraseRange(ps.velocity), eraseRange(ps.rest), eraseRange(w.pinned);
+
+  std::vector<uint8_t> keep(w.edges.size());
+  for (size_t e = 0; e < keep.size(); ++e) keep[e] = !inSheet(w.edges.particles[e][0]);
+  compact(keep, w.edges.particles, w.edges.restLength, w.edges.compliance, w.edges.lambda);
+  for (auto& e : w.edges.particles)
+    for (uint32_t& i : e) shift(i);
+
+  StencilStore& ss = w.stencils;
+  keep.assign(ss.size(), 0);
+  for (size_t s = 0; s < keep.size(); ++s) keep[s] = !inSheet(ss.particles[s][0]);
+  compact(keep, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ, ss.restVector, ss.hingeHeight,
+          ss.plasticCurvature, ss.restCurvature, ss.plasticIncrement, ss.damage, ss.baseCompliance, ss.sheet);
+  for (auto& st : ss.particles)
+    for (uint32_t& i : st) shift(i);
+  for (uint32_t& s : ss.sheet) s -= s > d ? 1 : 0;
+
+  w.sheets.erase(w.sheets.begin() + d);
+  w.plasticMaterials.erase(w.plasticMaterials.begin() + d);
+  w.sheetIds.remove(id.index);
+  w.anyPlasticity = w.anyDamage = false;
+  for (size_t k = 0; k < w.sheets.size(); ++k) {
+    SheetRecord& s = w.sheets[k];
+    if (k >= d) {
+      s.particleBegin -= count;
+      if (s.systems & kSystemSelfCollision)
+        s.selfCollision = buildSelfCollisionMesh(s.triangles, s.particleBegin, s.particleCount);
+    }
+    w.anyPlasticity |= w.plasticMaterials[k].plasticity;
+    w.anyDamage |= w.plasticMaterials[k].damage;
+  }
+  w.contacts.clear();
+  w.selfContacts.clear();
+  w.needsBake = true;
+  return Status::success();
+}
+
+// The particle's own mass, as addSheet gave it: density times a third of the area of its
+// triangles on the rest sheet (summed in the same order, so the same bits).
+static float restInverseMass(const WorldState& w, const SheetRecord& s, uint32_t slot) {
+  double area = 0;
+  float vertexArea = 0;
+  for (const auto& t : s.triangles) {
+    if (t[0] != slot && t[1] != slot && t[2] != slot) continue;
+    const Vec3d a = w.particles.rest[s.particleBegin + t[0]].cast<double>();
+    const Vec3d b = w.particles.rest[s.particleBegin + t[1]].cast<double>();
+    const Vec3d c = w.particles.rest[s.particleBegin + t[2]].cast<double>();
+    area = 0.5 * (b - a).cross(c - a).norm();
+    vertexArea += float(area / 3.0);
+  }
+  return float(1.0 / (double(s.material.density) * vertexArea));
 }
 
 Status World::pin(SheetId id, std::span<const uint32_t> particles) {
@@ -332,6 +438,32 @@ Status World::pin(SheetId id, std::span<const uint32_t> particles) {
   return Status::success();
 }
 
+Status World::unpin(SheetId id, std::span<const uint32_t> particles) {
+  WorldState& w = *state_;
+  const SheetRecord* sheet = findSheet(w, id);
+  if (!sheet) return staleId("sheet");
+  for (uint32_t i : particles)
+    if (i >= sheet->particleCount)
+      return invalid("unpin particle " + std::to_string(i) + " is out of range (the sheet has " +
+                     std::to_string(sheet->particleCount) + ")");
+  for (uint32_t local : particles) {
+    const uint32_t slot = sheet->slot(local), i = sheet->particleBegin + slot;
+    if (!w.pinned[i]) continue;
+    const float inverseMass = restInverseMass(w, *sheet, slot);
+    w.pinned[i] = 0;
+    bool driven = false;  // a driving handle keeps it kinematic and gives the mass back at release
+    for (HandleState& h : w.handles)
+      for (size_t k = 0; k < h.particles.size(); ++k)
+        if (h.particles[k] == i) {
+          h.releasedInverseMass[k] = inverseMass;
+          driven |= h.driving;
+        }
+    if (!driven) w.particles.setInverseMass(i, inverseMass);
+  }
+  w.needsBake = true;
+  return Status::success();
+}
+
 Status World::addBox(const BoxDesc& desc, BoxId* id) {
   WorldState& w = *state_;
   if (!finite(desc.min) || !finite(desc.max)) return invalid("box min and max must be finite (m)");
@@ -343,7 +475,35 @@ Status World::addBox(const BoxDesc& desc, BoxId* id) {
   const Vec3f offset = evaluateKeys(rec.keys, w.time);
   w.boxes.push_back({rec.restMin + offset, rec.restMax + offset, Vec3f::Zero(), desc.friction});
   w.boxRecords.push_back(std::move(rec));
-  if (id) *id = BoxId{uint32_t(w.boxes.size() - 1), 0};
+  const uint32_t slot = w.boxIds.add(uint32_t(w.boxes.size() - 1));
+  if (id) *id = BoxId{slot, w.boxIds.generation[slot]};
+  return Status::success();
+}
+
+Status World::removeBox(BoxId id) {
+  WorldState& w = *state_;
+  const uint32_t d = w.boxIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("box");
+  w.boxes.erase(w.boxes.begin() + d);
+  w.boxRecords.erase(w.boxRecords.begin() + d);
+  w.boxIds.remove(id.index);
+  w.contacts.clear();
+  return Status::success();
+}
+
+// Two keys, from now (what `current` is) to `seconds` later: a motion the host steers.
+static std::vector<KeyframeF> keysTo(double now, const Vec3f& current, const Vec3f& target, float seconds) {
+  return {{float(now), current}, {float(now + seconds), target}};
+}
+
+Status World::setBoxTarget(BoxId id, Vec3 min, float seconds) {
+  WorldState& w = *state_;
+  const uint32_t d = w.boxIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("box");
+  if (!finite(min)) return invalid("box target must be finite (m)");
+  if (!std::isfinite(seconds) || seconds < 0) return invalid("box target seconds must be >= 0 and finite");
+  BoxRecord& r = w.boxRecords[d];
+  r.keys = keysTo(w.time, w.boxes[d].min - r.restMin, toF(min) - r.restMin, seconds);
   return Status::success();
 }
 
@@ -375,12 +535,38 @@ Status World::addHandle(const HandleDesc& desc, HandleId* id) {
   }
   w.handles.push_back(std::move(h));
   w.needsBake = true;  // its particles leave the tethers
-  if (id) *id = HandleId{uint32_t(w.handles.size() - 1), 0};
+  const uint32_t slot = w.handleIds.add(uint32_t(w.handles.size() - 1));
+  if (id) *id = HandleId{slot, w.handleIds.generation[slot]};
+  return Status::success();
+}
+
+Status World::removeHandle(HandleId id) {
+  WorldState& w = *state_;
+  const uint32_t d = w.handleIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("handle");
+  const HandleState& h = w.handles[d];
+  if (h.driving)
+    for (size_t k = 0; k < h.particles.size(); ++k) w.particles.setInverseMass(h.particles[k], h.releasedInverseMass[k]);
+  w.handles.erase(w.handles.begin() + d);
+  w.handleIds.remove(id.index);
+  w.needsBake = true;  // its particles may anchor tethers again
+  return Status::success();
+}
+
+Status World::setHandleTarget(HandleId id, Vec3 offset, float seconds) {
+  WorldState& w = *state_;
+  const uint32_t d = w.handleIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("handle");
+  if (!finite(offset)) return invalid("handle target must be finite (m)");
+  if (!std::isfinite(seconds) || seconds < 0) return invalid("handle target seconds must be >= 0 and finite");
+  HandleState& h = w.handles[d];
+  if (!h.driving) return invalid("the handle has been released");
+  h.keys = keysTo(w.time, evaluateKeys(h.keys, w.time), toF(offset), seconds);
   return Status::success();
 }
 
 // Colours the constraint graph and permutes the stores so every colour is one range.
-static void bake(WorldState& w) {
+void bake(WorldState& w) {
   std::vector<uint8_t> written(w.particles.size());
   for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
   if (w.solver.method == SolverMethod::kColoredGaussSeidel) {
@@ -426,28 +612,46 @@ static void bake(WorldState& w) {
 // order, eight at a time, or across the arena's threads when the colour is large enough);
 // the overflow set is solved in order on the calling thread. Colours are split statically,
 // so a thread meets the same region of the sheet in every colour and keeps it in its cache.
+// Runs body(b, e) over blocks of [begin, end) on the world's threads: the host's job system
+// when it gave one, else oneTBB with a static partition in the current arena. Inline when
+// one thread or a small range (small sheets pay no threading).
+template <class F>
+static void parallelBlocks(const WorldState& w, size_t begin, size_t end, F&& body) {
+  if (w.threads == 1 || end - begin < WorldState::kParallelThreshold) return body(begin, end);
+  if (w.hostFor.run) {
+    using Body = std::remove_reference_t<F>;
+    struct Context {
+      Body* body;
+      size_t begin;
+    } context{&body, begin};
+    const ParallelFor::Body run = [](void* c, size_t b, size_t e) {
+      const Context& x = *static_cast<Context*>(c);
+      (*x.body)(x.begin + b, x.begin + e);
+    };
+    w.hostFor.run(w.hostFor.host, end - begin, WorldState::kBlockSize, run, &context);
+    return;
+  }
+  tbb::parallel_for(
+      tbb::blocked_range<size_t>(begin, end, WorldState::kBlockSize),
+      [&](const tbb::blocked_range<size_t>& b) { body(b.begin(), b.end()); }, tbb::static_partitioner());
+}
+
 template <class F>
 static void sweep(const WorldState& w, const SweepRanges& r, F&& solve) {
   for (size_t k = 0; k + 1 < r.start.size(); ++k) {
     const size_t begin = r.start[k], end = r.start[k + 1];
-    const bool serial = int(k) >= r.colours;  // the overflow set
-    if (serial || w.threads == 1 || end - begin < WorldState::kParallelThreshold) {
-      solve(begin, end, !serial);
+    if (int(k) >= r.colours) {  // the overflow set
+      solve(begin, end, false);
       continue;
     }
-    tbb::parallel_for(
-        tbb::blocked_range<size_t>(begin, end, WorldState::kBlockSize),
-        [&](const tbb::blocked_range<size_t>& b) { solve(b.begin(), b.end(), true); }, tbb::static_partitioner());
+    parallelBlocks(w, begin, end, [&](size_t b, size_t e) { solve(b, e, true); });
   }
 }
 
-// Independent work over [0, n), split statically when large enough.
+// Independent work over [0, n).
 template <class F>
 static void forRange(const WorldState& w, size_t n, F&& body) {
-  if (w.threads == 1 || n < WorldState::kParallelThreshold) return body(size_t(0), n);
-  tbb::parallel_for(
-      tbb::blocked_range<size_t>(0, n, WorldState::kBlockSize),
-      [&](const tbb::blocked_range<size_t>& b) { body(b.begin(), b.end()); }, tbb::static_partitioner());
+  parallelBlocks(w, 0, n, body);
 }
 
 // One substep of DESIGN 1.1.
@@ -545,9 +749,12 @@ static void substep(WorldState& w, float h) {
 
   // 6. Plasticity, then damage.
   // (A plastic sheet with bending off has no stencils, and then no rest state.)
-  if (w.anyPlasticity && w.stencils.hasRestState())
+  if (w.anyPlasticity && w.stencils.hasRestState()) {
     forRange(w, w.stencils.size(),
              [&](size_t b, size_t e) { applyPlasticity(w.stencils, ps, w.plasticMaterials, b, e); });
+    const auto& increment = w.stencils.plasticIncrement;
+    prof.plasticEvents += std::count_if(increment.begin(), increment.end(), [](float d) { return d > 0; });
+  }
   if (w.anyDamage && w.stencils.hasRestState())
     forRange(w, w.stencils.size(), [&](size_t b, size_t e) { applyDamage(w.stencils, w.plasticMaterials, b, e); });
   if ((w.anyPlasticity || w.anyDamage) && w.stencils.hasRestState()) {
@@ -605,6 +812,13 @@ WorldInfo World::info() const {
   };
   i.stretchOverflow = overflow(w.stretchSweep);
   i.bendOverflow = overflow(w.bendSweep);
+  const auto sizes = [](const SweepRanges& r) {
+    std::vector<uint32_t> out;
+    for (size_t k = 0; k + 1 < r.start.size(); ++k) out.push_back(r.start[k + 1] - r.start[k]);
+    return out;
+  };
+  i.stretchColourSizes = sizes(w.stretchSweep);
+  i.bendColourSizes = sizes(w.bendSweep);
   i.threads = w.threads;
   return i;
 }

@@ -40,6 +40,34 @@ struct BoxRecord {
   std::vector<KeyframeF> keys;
 };
 
+// Entity ids are a slot and a generation: the slot maps to the entity's place in its dense
+// array, and each removal bumps the slot's generation, so an id kept past removal is caught.
+struct IdSlots {
+  static constexpr uint32_t kFree = UINT32_MAX;
+  std::vector<uint32_t> dense, generation;
+
+  // The dense index an id names, or kFree.
+  uint32_t find(uint32_t slot, uint32_t gen) const {
+    return slot < dense.size() && generation[slot] == gen ? dense[slot] : kFree;
+  }
+  // Takes the first free slot (or a new one) for dense index d; returns the slot.
+  uint32_t add(uint32_t d) {
+    for (uint32_t s = 0; s < dense.size(); ++s)
+      if (dense[s] == kFree) return dense[s] = d, s;
+    dense.push_back(d);
+    generation.push_back(0);
+    return uint32_t(dense.size() - 1);
+  }
+  // Frees the slot whose entity was erased from its dense array; later entities move down.
+  void remove(uint32_t slot) {
+    const uint32_t d = dense[slot];
+    dense[slot] = kFree;
+    ++generation[slot];
+    for (uint32_t& x : dense)
+      if (x != kFree && x > d) --x;
+  }
+};
+
 // A sweep's constraint ranges: colours in order, the serial overflow set last.
 struct SweepRanges {
   std::vector<uint32_t> start;  // range r is [start[r], start[r+1])
@@ -63,6 +91,7 @@ class WorldState {
   std::vector<BoxContact> contacts; // rebuilt every substep
   std::vector<SelfContact> selfContacts;  // rebuilt every substep
   std::vector<PlasticMaterial> plasticMaterials;  // per sheet
+  IdSlots sheetIds, boxIds, handleIds;  // id slots of sheets, boxes (and boxRecords), handles
   bool anyPlasticity = false, anyDamage = false;
 
   Vec3f gravity{0.0f, -9.81f, 0.0f};
@@ -78,7 +107,9 @@ class WorldState {
   SweepRanges stretchSweep, tetherSweep, bendSweep;
   JacobiAdjacency stretchAdjacency, bendAdjacency;  // jacobi only
   std::vector<Vec3f> jacobiDelta;                   // jacobi only: per-constraint corrections
-  std::unique_ptr<tbb::task_arena> arena;
+  std::unique_ptr<tbb::task_arena> ownArena;  // sized by setThreads
+  tbb::task_arena* arena = nullptr;           // ownArena, the host's, or none
+  ParallelFor hostFor;                        // the host's job system, when set
 
   // Sweeps below this many constraints run inline on the calling thread.
   static constexpr size_t kParallelThreshold = 8192;
@@ -86,5 +117,15 @@ class WorldState {
   // Long-range attachments per free particle of an inextensible pinned sheet.
   static constexpr int kTethersPerParticle = 2;
 };
+
+// Colours the constraint graph, permutes the stores so every colour is one range, and
+// rebuilds the tethers; step() runs it when needsBake is set. Deterministic.
+void bake(WorldState& w);
+
+// The sheet an id names, or null.
+inline const SheetRecord* findSheet(const WorldState& w, SheetId id) {
+  const uint32_t d = w.sheetIds.find(id.index, id.generation);
+  return d == IdSlots::kFree ? nullptr : &w.sheets[d];
+}
 
 }  // namespace crease

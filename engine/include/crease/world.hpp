@@ -2,6 +2,7 @@
 // The Crease world: sheets of paper, boxes that press them and handles that pull them.
 // Units are SI: m, kg, s, N.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "crease/parallel.hpp"
 #include "crease/types.hpp"
 
 namespace crease {
@@ -79,6 +81,7 @@ struct WorldInfo {
   int stretchColours = 0, bendColours = 0;  // 0 with serial Gauss-Seidel and Jacobi
   int stretchColourBound = 0, bendColourBound = 0;  // lower bounds (most constraints on one particle)
   size_t stretchOverflow = 0, bendOverflow = 0;       // constraints in the serial overflow set
+  std::vector<uint32_t> stretchColourSizes, bendColourSizes;  // constraints per colour, overflow last
   int threads = 1;
 };
 
@@ -104,6 +107,24 @@ struct StepProfile {
          plasticityMs = 0;
   int64_t boxCollisionPasses = 0, selfCollisionPasses = 0, plasticityPasses = 0;
   size_t boxContacts = 0, selfContacts = 0;  // found in the last substep
+  int64_t plasticEvents = 0;                 // stencils whose plastic curvature moved during the step
+};
+
+// Debug drawing (see World::debugDraw): lines and points in world space, colours as 0xRRGGBBAA.
+enum DebugDrawFlags : uint32_t {
+  kDrawConstraintColours = 1u << 0,  // every stretch constraint, in the colour of its sweep range
+  kDrawDamage = 1u << 1,             // damaged hinges, yellow (little) to red (the most in the world)
+  kDrawCreases = 1u << 2,            // hinges that have yielded, blue
+  kDrawPins = 1u << 3,               // pinned and handle-driven particles
+  kDrawBoxes = 1u << 4,              // the boxes' twelve edges
+  kDrawAll = 0x1fu,
+};
+
+struct DebugDraw {
+  void (*line)(void* context, Vec3 a, Vec3 b, uint32_t rgba) = nullptr;
+  void (*point)(void* context, Vec3 p, uint32_t rgba) = nullptr;
+  void* context = nullptr;
+  uint32_t flags = kDrawAll;
 };
 
 class WorldState;
@@ -117,13 +138,27 @@ class World {
 
   Status setGravity(Vec3 g);                    // m/s^2, finite
   Status setSolver(const SolverSettings& s);
+  // Threads: the world sizes its own tbb::task_arena (threads = 1 runs on the calling thread
+  // alone), borrows the host's (crease/tbb_arena.hpp), or calls the host's job system through
+  // a ParallelFor with `workers` threads. Every choice gives the same bits.
   Status setThreads(int threads);               // >= 1, or 0 for all hardware threads
+  Status setParallelFor(const ParallelFor& parallelFor, int workers);
   Status setMaxParticles(size_t limit);         // refuse sheets that would exceed it
 
   Status addSheet(const SheetDesc& desc, SheetId* id);
+  Status removeSheet(SheetId sheet);            // its handles go with it
   Status pin(SheetId sheet, std::span<const uint32_t> particles);
+  Status unpin(SheetId sheet, std::span<const uint32_t> particles);  // back to their own mass
   Status addBox(const BoxDesc& desc, BoxId* id);
+  Status removeBox(BoxId box);
+  // Moves the box so its min corner reaches `min` (m) `seconds` from now, linearly (0: at the
+  // next step's end); replaces its keyframes.
+  Status setBoxTarget(BoxId box, Vec3 min, float seconds);
   Status addHandle(const HandleDesc& desc, HandleId* id);
+  Status removeHandle(HandleId handle);         // its particles get their mass back
+  // Moves the handle's particles to rest + offset (m) `seconds` from now, linearly; replaces
+  // its keyframes.
+  Status setHandleTarget(HandleId handle, Vec3 offset, float seconds);
 
   // Advances by dt seconds (substeps of dt / substeps). Returns kNonFinite (naming the
   // particle) if the state stopped being finite.
@@ -138,6 +173,22 @@ class World {
   Status copyRestPositions(SheetId sheet, std::span<Vec3> out) const;
   Status copyTriangles(SheetId sheet, std::span<std::array<uint32_t, 3>> out) const;
   size_t triangleCount(SheetId sheet) const;
+  // Interleaved vertex buffer: vertex k's position at out[k * stride + positionOffset] and its
+  // unit normal (area-weighted over its triangles) at out[k * stride + normalOffset], 3 floats
+  // each, in the caller's vertex order.
+  Status copyVertices(SheetId sheet, std::span<float> out, size_t stride, size_t positionOffset,
+                      size_t normalOffset) const;
+
+  // Save and restore: the dynamic state (positions, velocities, masses, plastic state, boxes,
+  // handles, time) behind a versioned, checksummed header. A world restores a snapshot of
+  // itself or of a world built the same way, and continues bit-identically; a truncated,
+  // corrupted or foreign buffer is refused and the world is left as it was.
+  size_t snapshotSize() const;
+  Status snapshot(std::span<std::byte> out) const;
+  Status restore(std::span<const std::byte> in);
+
+  // Calls draw.line / draw.point for what draw.flags select (outside the step).
+  void debugDraw(const DebugDraw& draw) const;
 
   SheetMeasures measure(SheetId sheet) const;
   // Fold probe (DESIGN 3.3): angle in degrees between the area-weighted mean normals of the

@@ -1,0 +1,225 @@
+// What a host reads out of a world besides positions: vertex buffers, snapshots, debug lines.
+#include <cstring>
+#include <span>
+#include <string>
+
+#include "crease/world.hpp"
+#include "engine/src/world_state.hpp"
+
+namespace crease {
+namespace {
+
+Status invalid(std::string m) { return Status::error(StatusCode::kInvalidArgument, std::move(m)); }
+Vec3 toV(const Vec3f& v) { return {v.x(), v.y(), v.z()}; }
+
+// FNV-1a, 64 bits.
+uint64_t fnv(const void* data, size_t n, uint64_t h = 1469598103934665603ull) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t k = 0; k < n; ++k) h = (h ^ p[k]) * 1099511628211ull;
+  return h;
+}
+template <class T>
+uint64_t fnvArray(const std::vector<T>& v, uint64_t h) {
+  const uint64_t n = v.size();
+  return fnv(v.data(), v.size() * sizeof(T), fnv(&n, sizeof n, h));
+}
+
+// Everything a snapshot holds, in one list for writing and reading: the arrays whose size the
+// structure fixes (f(array)), and those whose size is stored with them (g(array)).
+template <class W, class Fixed, class Sized>
+void forEachDynamicArray(W& w, Fixed&& f, Sized&& g) {
+  f(w.particles.predicted), f(w.particles.position), f(w.particles.velocity);
+  f(w.stencils.compliance);
+  f(w.stencils.restVector), f(w.stencils.plasticCurvature), f(w.stencils.plasticIncrement), f(w.stencils.damage);
+  f(w.boxes);
+  for (auto& r : w.boxRecords) g(r.keys);
+  for (auto& h : w.handles) f(h.releasedInverseMass), f(std::span(&h.driving, 1)), g(h.keys);
+}
+
+// What a snapshot must match: the arrays' sizes and the constraint order (fixed by the bake).
+uint64_t structureHash(const WorldState& w) {
+  uint64_t h = fnvArray(w.edges.particles, fnvArray(w.stencils.particles, fnvArray(w.pinned, 0)));
+  const uint64_t counts[] = {w.particles.size(), w.stencils.restVector.size(), w.sheets.size(), w.boxes.size(),
+                             w.handles.size()};
+  h = fnv(counts, sizeof counts, h);
+  for (const HandleState& hs : w.handles) h = fnvArray(hs.particles, h);
+  return h;
+}
+
+struct SnapshotHeader {
+  char magic[4] = {'C', 'R', 'S', 'N'};
+  uint32_t version = 1;
+  uint64_t payloadSize = 0, structure = 0, payloadHash = 0;
+};
+
+std::vector<std::byte> serialize(WorldState& w) {
+  if (w.needsBake) bake(w);  // the constraint order a snapshot speaks of is the baked one
+  std::vector<std::byte> out(sizeof(SnapshotHeader));
+  auto append = [&](const void* p, size_t n) {
+    const size_t at = out.size();
+    out.resize(at + n);
+    if (n) std::memcpy(out.data() + at, p, n);
+  };
+  append(&w.time, sizeof w.time);
+  const auto fixed = [&](const auto& v) { append(v.data(), v.size() * sizeof(v[0])); };
+  const auto sized = [&](const auto& v) {
+    const uint64_t n = v.size();
+    append(&n, sizeof n);
+    fixed(v);
+  };
+  forEachDynamicArray(w, fixed, sized);
+  SnapshotHeader header;
+  header.payloadSize = out.size() - sizeof header;
+  header.structure = structureHash(w);
+  header.payloadHash = fnv(out.data() + sizeof header, header.payloadSize);
+  std::memcpy(out.data(), &header, sizeof header);
+  return out;
+}
+
+// A colour per sweep range, cycling through a fixed palette; the serial overflow set is white.
+uint32_t rangeColour(size_t range, const SweepRanges& r) {
+  static constexpr uint32_t kPalette[] = {0xe6194bff, 0x3cb44bff, 0xffe119ff, 0x4363d8ff, 0xf58231ff, 0x911eb4ff,
+                                          0x46f0f0ff, 0xf032e6ff, 0xbcf60cff, 0xfabebeff, 0x008080ff, 0xe6beffff};
+  return int(range) >= r.colours ? 0xffffffffu : kPalette[range % std::size(kPalette)];
+}
+
+}  // namespace
+
+Status World::copyVertices(SheetId id, std::span<float> out, size_t stride, size_t positionOffset,
+                           size_t normalOffset) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  if (!s) return Status::error(StatusCode::kStaleId, "no such sheet");
+  if (stride < 3 || positionOffset + 3 > stride || normalOffset + 3 > stride)
+    return invalid("vertex stride must hold 3 position and 3 normal floats at their offsets");
+  const bool overlap = positionOffset < normalOffset + 3 && normalOffset < positionOffset + 3;
+  if (overlap) return invalid("vertex position and normal offsets overlap");
+  if (out.size() < s->particleCount * stride) return invalid("vertex buffer is smaller than particles x stride");
+  const std::vector<Vec3f>& x = state_->particles.position;
+  std::vector<Vec3f> normal(s->particleCount, Vec3f::Zero());
+  for (const auto& t : s->triangles) {
+    const Vec3f a = x[s->particleBegin + t[0]], b = x[s->particleBegin + t[1]], c = x[s->particleBegin + t[2]];
+    const Vec3f n = (b - a).cross(c - a);  // twice the area times the unit normal: area weighted
+    for (uint32_t v : t) normal[v] += n;
+  }
+  for (uint32_t k = 0; k < s->particleCount; ++k) {
+    const uint32_t slot = s->slot(k);
+    const Vec3f p = x[s->particleBegin + slot];
+    const float length = normal[slot].norm();
+    const Vec3f n = length > 0 ? Vec3f(normal[slot] / length) : Vec3f(0, 1, 0);
+    float* v = out.data() + k * stride;
+    for (int c = 0; c < 3; ++c) v[positionOffset + c] = p[c], v[normalOffset + c] = n[c];
+  }
+  return Status::success();
+}
+
+size_t World::snapshotSize() const { return serialize(*state_).size(); }
+
+Status World::snapshot(std::span<std::byte> out) const {
+  const std::vector<std::byte> bytes = serialize(*state_);
+  if (out.size() < bytes.size())
+    return invalid("snapshot buffer holds " + std::to_string(out.size()) + " bytes, " + std::to_string(bytes.size()) +
+                   " needed (snapshotSize)");
+  std::memcpy(out.data(), bytes.data(), bytes.size());
+  return Status::success();
+}
+
+Status World::restore(std::span<const std::byte> in) {
+  WorldState& w = *state_;
+  SnapshotHeader header, expected;
+  if (in.size() < sizeof header) return invalid("snapshot is truncated: shorter than its header");
+  std::memcpy(&header, in.data(), sizeof header);
+  if (std::memcmp(header.magic, expected.magic, 4) != 0) return invalid("not a Crease snapshot (bad magic)");
+  if (header.version != expected.version)
+    return invalid("snapshot version " + std::to_string(header.version) + " is not supported (this build reads " +
+                   std::to_string(expected.version) + ")");
+  if (header.payloadSize != in.size() - sizeof header) return invalid("snapshot is truncated or has trailing bytes");
+  const std::byte* payload = in.data() + sizeof header;
+  if (fnv(payload, header.payloadSize) != header.payloadHash) return invalid("snapshot is corrupted (checksum)");
+  if (w.needsBake) bake(w);
+  if (header.structure != structureHash(w))
+    return invalid("snapshot is of a different world (sheets, constraints, pins, boxes or handles differ)");
+
+  // Read into a copy, then swap it in: a bad buffer leaves the world as it was.
+  struct Copy {
+    double time;
+    ParticleStore particles;
+    StencilStore stencils;
+    std::vector<BoxState> boxes;
+    std::vector<BoxRecord> boxRecords;
+    std::vector<HandleState> handles;
+  } c{w.time, w.particles, {}, w.boxes, w.boxRecords, w.handles};
+  c.stencils.compliance = w.stencils.compliance;
+  c.stencils.restVector = w.stencils.restVector, c.stencils.plasticCurvature = w.stencils.plasticCurvature;
+  c.stencils.plasticIncrement = w.stencils.plasticIncrement, c.stencils.damage = w.stencils.damage;
+  size_t at = 0;
+  bool ok = true;
+  auto take = [&](void* p, size_t n) {
+    ok = ok && n <= header.payloadSize - at;
+    if (ok && n) std::memcpy(p, payload + at, n);
+    at += ok ? n : 0;
+  };
+  take(&c.time, sizeof c.time);
+  const auto fixed = [&](auto&& v) { take(v.data(), v.size() * sizeof(v[0])); };
+  const auto sized = [&](auto& v) {
+    uint64_t n = 0;
+    take(&n, sizeof n);
+    ok = ok && n <= (header.payloadSize - at) / sizeof(v[0]);
+    if (ok) v.resize(n), fixed(v);
+  };
+  forEachDynamicArray(c, fixed, sized);
+  if (!ok || at != header.payloadSize) return invalid("snapshot payload does not match its world");
+  w.time = c.time;
+  w.particles = std::move(c.particles);
+  w.stencils.compliance.swap(c.stencils.compliance);
+  w.stencils.restVector.swap(c.stencils.restVector), w.stencils.plasticCurvature.swap(c.stencils.plasticCurvature);
+  w.stencils.plasticIncrement.swap(c.stencils.plasticIncrement), w.stencils.damage.swap(c.stencils.damage);
+  w.boxes = std::move(c.boxes);
+  w.boxRecords = std::move(c.boxRecords);
+  w.handles = std::move(c.handles);
+  w.contacts.clear();
+  w.selfContacts.clear();
+  return Status::success();
+}
+
+void World::debugDraw(const DebugDraw& draw) const {
+  WorldState& w = *state_;
+  if (w.needsBake) bake(w);  // constraint colours are the bake's
+  const std::vector<Vec3f>& x = w.particles.position;
+  if (draw.line && (draw.flags & kDrawConstraintColours))
+    for (size_t r = 0; r + 1 < w.stretchSweep.start.size(); ++r)
+      for (uint32_t e = w.stretchSweep.start[r]; e < w.stretchSweep.start[r + 1]; ++e)
+        draw.line(draw.context, toV(x[w.edges.particles[e][0]]), toV(x[w.edges.particles[e][1]]),
+                  rangeColour(r, w.stretchSweep));
+  const StencilStore& ss = w.stencils;
+  if (draw.line && ss.hasRestState() && (draw.flags & (kDrawDamage | kDrawCreases))) {
+    float maxDamage = 0;
+    for (float d : ss.damage) maxDamage = std::max(maxDamage, d);
+    for (size_t s = 0; s < ss.size(); ++s) {
+      const Vec3 a = toV(x[ss.particles[s][0]]), b = toV(x[ss.particles[s][1]]);
+      if ((draw.flags & kDrawDamage) && ss.damage[s] > 0) {
+        const float u = ss.damage[s] / maxDamage;  // 0 yellow .. 1 red
+        draw.line(draw.context, a, b, 0xff0000ffu | (uint32_t(255.0f * (1.0f - u)) << 16));
+      }
+      if ((draw.flags & kDrawCreases) && ss.plasticCurvature[s] != ss.restCurvature[s])
+        draw.line(draw.context, a, b, 0x3050ffffu);
+    }
+  }
+  if (draw.point && (draw.flags & kDrawPins)) {
+    for (size_t i = 0; i < x.size(); ++i)
+      if (w.pinned[i]) draw.point(draw.context, toV(x[i]), 0xffffffffu);
+    for (const HandleState& h : w.handles)
+      if (h.driving)
+        for (uint32_t i : h.particles) draw.point(draw.context, toV(x[i]), 0x00ff00ffu);
+  }
+  if (draw.line && (draw.flags & kDrawBoxes))
+    for (const BoxState& b : w.boxes) {
+      auto corner = [&](int k) {
+        return Vec3{(k & 1) ? b.max.x() : b.min.x(), (k & 2) ? b.max.y() : b.min.y(), (k & 4) ? b.max.z() : b.min.z()};
+      };
+      for (int k = 0; k < 8; ++k)
+        for (int axis : {1, 2, 4})
+          if (!(k & axis)) draw.line(draw.context, corner(k), corner(k | axis), 0xa0a0a0ffu);
+    }
+}
+
+}  // namespace crease
