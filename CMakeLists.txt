@@ -47,9 +47,22 @@ add_library(crease_engine
 add_library(crease::crease ALIAS crease_engine)
 set_target_properties(crease_engine PROPERTIES EXPORT_NAME crease OUTPUT_NAME crease)
 target_include_directories(crease_engine
-  PUBLIC  ${PROJECT_SOURCE_DIR}/engine/include
+  PUBLIC  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/engine/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(crease_engine PUBLIC Eigen3::Eigen TBB::tbb)
+# Eigen is header-only and stays inside: no public header uses it, so hosts need not have it.
+target_link_libraries(crease_engine PUBLIC TBB::tbb PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
+
+# The package: find_package(crease CONFIG) gives crease::crease (headers under include/crease).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS crease_engine EXPORT creaseTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY engine/include/crease DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT creaseTargets NAMESPACE crease:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/crease)
+configure_package_config_file(cmake/creaseConfig.cmake.in ${PROJECT_BINARY_DIR}/creaseConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/crease)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/creaseConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/creaseConfig.cmake ${PROJECT_BINARY_DIR}/creaseConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/crease)
 
 if(CREASE_BUILD_TOOLS OR CREASE_BUILD_TESTS OR CREASE_BUILD_BENCHMARKS)
   add_subdirectory(tools)

@@ -14,3 +14,13 @@ if(NOT CREASE_BUILD_TOOLS)
 endif()
 add_dependencies(crease_tests crease)
 catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+
+# The embedding example, and a host project built against the installed package and against
+# the source tree (labelled `package`: they configure and build a project of their own).
+add_test(NAME "example: tools/examples/embed runs a host loop on the host's arena" COMMAND crease_embed_example)
+foreach(mode install subdirectory)
+  add_test(NAME "package: a host project builds and runs against crease (${mode})"
+    COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DBUILD=${PROJECT_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}
+      -DWORK=${PROJECT_BINARY_DIR}/consumer-${mode} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+  set_tests_properties("package: a host project builds and runs against crease (${mode})" PROPERTIES LABELS package)
+endforeach()

@@ -4,10 +4,13 @@ find_package(nlohmann_json 3 REQUIRED)
 # the tests and the benchmarks.
 add_library(crease_scene STATIC scene.cpp obj_loader.cpp scene_runner.cpp render.cpp)
 target_include_directories(crease_scene PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(crease_scene PUBLIC crease::crease PRIVATE nlohmann_json::nlohmann_json)
+# Tools, tests and benchmarks also reach the engine's internals (which use Eigen).
+target_link_libraries(crease_scene PUBLIC crease::crease Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
 
 if(CREASE_BUILD_TOOLS)
   find_package(CLI11 REQUIRED)
   add_executable(crease cli/main.cpp)
   target_link_libraries(crease PRIVATE crease_scene CLI11::CLI11)
+  add_executable(crease_embed_example examples/embed.cpp)
+  target_link_libraries(crease_embed_example PRIVATE crease::crease)
 endif()

@@ -1,0 +1,22 @@
+# ctest driver: cmake -DMODE=install|subdirectory -DBUILD=<crease build> -DSOURCE=<crease source>
+#   -DWORK=<scratch dir> -P run.cmake. Installs (MODE=install) into WORK/prefix, configures and
+# builds the consumer in WORK/build, and runs it; any failing step fails the test.
+file(REMOVE_RECURSE ${WORK})
+function(step)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "failed (${rc}): ${ARGN}")
+  endif()
+endfunction()
+if(MODE STREQUAL "install")
+  step(${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix)
+  if(NOT EXISTS ${WORK}/prefix/include/crease/crease.hpp OR EXISTS ${WORK}/prefix/include/crease/world_state.hpp)
+    message(FATAL_ERROR "the installed headers are not exactly engine/include/crease")
+  endif()
+  set(how -DCMAKE_PREFIX_PATH=${WORK}/prefix)
+else()
+  set(how -DCREASE_SOURCE=${SOURCE})
+endif()
+step(${CMAKE_COMMAND} -S ${SOURCE}/tests/consumer -B ${WORK}/build -G Ninja -DCMAKE_BUILD_TYPE=Release ${how})
+step(${CMAKE_COMMAND} --build ${WORK}/build)
+step(${WORK}/build/embed)
