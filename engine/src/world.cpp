@@ -150,6 +150,15 @@ static std::vector<uint32_t> localityOrder(std::span<const Vec3> x, std::span<co
 World::World() : state_(std::make_unique<WorldState>()) {}
 World::~World() = default;
 
+Status World::create(const WorldDesc& desc, std::unique_ptr<World>* out) {
+  auto world = std::make_unique<World>();
+  for (const Status& s : {world->setGravity(desc.gravity), world->setSolver(desc.solver),
+                          world->setThreads(desc.threads), world->setMaxParticles(desc.maxParticles)})
+    if (!s.ok()) return s;
+  *out = std::move(world);
+  return Status::success();
+}
+
 Status World::setGravity(Vec3 g) {
   if (!finite(g)) return invalid("gravity must be finite (m/s^2)");
   state_->gravity = toF(g);

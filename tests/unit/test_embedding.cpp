@@ -127,6 +127,22 @@ TEST_CASE("embedding: stale ids and bad arguments return their status and leave 
     CHECK_FALSE(s.message.empty());
     CHECK(world.stateHash() == hash);
   };
+  SolverSettings noIterations;
+  noIterations.iterations = 0;
+  unchanged(world.setSolver(noIterations), StatusCode::kInvalidArgument);
+  unchanged(world.step(-1.0f), StatusCode::kInvalidArgument);
+  unchanged(world.step(std::nanf("")), StatusCode::kInvalidArgument);
+  unchanged(world.setThreads(-1), StatusCode::kInvalidArgument);
+  unchanged(world.setGravity({0, INFINITY, 0}), StatusCode::kInvalidArgument);
+  unchanged(world.addBox({{0, 0, 0}, {-1, 1, 1}, 0.5f, {}}, nullptr), StatusCode::kInvalidArgument);
+  HandleDesc empty;
+  empty.sheet = a;
+  unchanged(world.addHandle(empty, nullptr), StatusCode::kInvalidArgument);
+  SheetDesc degenerate;
+  degenerate.positions = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  degenerate.triangles = {{0, 1, 2}};
+  unchanged(world.addSheet(degenerate, nullptr), StatusCode::kInvalidMesh);
+  CHECK(world.info().particles == 64 + 36);
   const uint32_t outOfRange[] = {64};
   unchanged(world.pin(a, outOfRange), StatusCode::kInvalidArgument);
   unchanged(world.unpin(a, outOfRange), StatusCode::kInvalidArgument);
@@ -166,6 +182,27 @@ TEST_CASE("embedding: stale ids and bad arguments return their status and leave 
   for (int k = 0; k < 5; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
   CHECK(world.measure(a).finite);
   CHECK(world.measure(c).finite);
+}
+
+TEST_CASE("embedding: a world from a description checks every setting", "[unit][embedding]") {
+  std::unique_ptr<World> world;
+  WorldDesc desc;
+  desc.solver.substeps = 0;
+  const Status bad = World::create(desc, &world);
+  CHECK(bad.code == StatusCode::kInvalidArgument);
+  CHECK(bad.message.find("substeps") != std::string::npos);
+  CHECK_FALSE(world);
+  desc = {};
+  desc.threads = 2;
+  desc.gravity = {0, -1.62f, 0};  // the moon
+  REQUIRE(World::create(desc, &world).ok());
+  CHECK(world->info().threads == 2);
+  SheetId id;
+  REQUIRE(world->addSheet(test::gridSheet(test::squareGrid(0.1f, 4, {0, 1, 0})), &id).ok());
+  REQUIRE(world->step(1.0f).ok());  // one substep: the drop is g dt^2 exactly
+  std::vector<Vec3> x(16);
+  REQUIRE(world->copyPositions(id, x).ok());
+  CHECK(x[5].y == Approx(1.0f - 1.62f));
 }
 
 TEST_CASE("embedding: removing a sheet leaves the others where they were", "[unit][embedding]") {

@@ -127,12 +127,22 @@ struct DebugDraw {
   uint32_t flags = kDrawAll;
 };
 
+// A world's settings, each with its default: World::create checks them all.
+struct WorldDesc {
+  Vec3 gravity{0.0f, -9.81f, 0.0f};  // m/s^2
+  SolverSettings solver;
+  int threads = 1;                    // see setThreads
+  size_t maxParticles = 4'000'000;
+};
+
 class WorldState;
 
 class World {
  public:
-  World();
+  World();  // the defaults of WorldDesc
   ~World();
+  // A world from a description; on a bad setting, *out stays empty and the status names it.
+  static Status create(const WorldDesc& desc, std::unique_ptr<World>* out);
   World(const World&) = delete;
   World& operator=(const World&) = delete;
 
