@@ -37,6 +37,7 @@ void BM_Step(benchmark::State& state) {
   world.setSolver(solver);
   SheetId id;
   if (!world.addSheet(s, &id).ok()) return state.SkipWithError("sheet refused");
+  s = {};  // the world keeps what it needs: peak RSS then measures the engine, not this host
   world.step(1.0f / 60.0f);  // bake outside the timing
   for (auto _ : state) world.step(1.0f / 60.0f);
   const WorldInfo info = world.info();

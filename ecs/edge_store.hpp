@@ -18,11 +18,6 @@ struct EdgeStore {
   bool compliant() const { return !compliance.empty(); }
 
   size_t size() const { return particles.size(); }
-  void reserve(size_t n) {
-    particles.reserve(n);
-    restLength.reserve(n);
-    if (compliant()) compliance.reserve(n), lambda.reserve(n);
-  }
 };
 
 }  // namespace crease

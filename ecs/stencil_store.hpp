@@ -36,14 +36,6 @@ struct StencilStore {
   bool hasRestState() const { return !restVector.empty(); }
 
   size_t size() const { return particles.size(); }
-  void reserve(size_t n) {
-    particles.reserve(n);
-    K.reserve(n);
-    compliance.reserve(n);
-    lambdaX.reserve(n);
-    lambdaY.reserve(n);
-    lambdaZ.reserve(n);
-  }
 };
 
 }  // namespace crease

@@ -11,6 +11,7 @@
 #include <string>
 #include <chrono>
 #include <thread>
+#include <tuple>
 #include <type_traits>
 
 #include "crease/tbb_arena.hpp"
@@ -67,15 +68,31 @@ std::vector<KeyframeF> toKeys(const std::vector<Keyframe>& keys) {
   return out;
 }
 
-// Reorders every field of a store the same way: field[k] = old field[order[k]].
+// Reorders every field of a store the same way, in place: field[k] = old field[order[k]].
+// Follows each cycle of the permutation once (a bit per element), so the bake's peak memory
+// is the stores plus the colouring, never a second copy of a field.
 template <class... Fields>
 void permute(const std::vector<uint32_t>& order, Fields&... fields) {
-  auto one = [&](auto& field) {
-    std::remove_reference_t<decltype(field)> sorted(field.size());
-    for (size_t k = 0; k < order.size(); ++k) sorted[k] = field[order[k]];
-    field.swap(sorted);
-  };
-  (one(fields), ...);
+  std::vector<bool> done(order.size(), false);
+  for (size_t start = 0; start < order.size(); ++start) {
+    if (done[start]) continue;
+    auto saved = std::make_tuple(fields[start]...);
+    size_t k = start;
+    for (;;) {
+      done[k] = true;
+      const size_t next = order[k];
+      if (next == start) break;
+      ((fields[k] = fields[next]), ...);
+      k = next;
+    }
+    std::apply([&](const auto&... value) { ((fields[k] = value), ...); }, saved);
+  }
+}
+
+// Frees a vector's memory (`v = {}` would assign an empty initializer list and keep it).
+template <class T>
+void release(std::vector<T>& v) {
+  std::vector<T>().swap(v);
 }
 
 SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
@@ -83,6 +100,19 @@ SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
 SweepRanges toRanges(const Colouring& c) { return {c.colourStart, c.colours, c.hasOverflow, c.lowerBound}; }
 
 }  // namespace
+
+// Appends a sheet's constraints (local indices) to a store's index array as global indices.
+// The first sheet's array is taken over rather than copied: adding a sheet holds one copy.
+template <size_t N>
+static void appendShifted(std::vector<std::array<uint32_t, N>>& store, std::vector<std::array<uint32_t, N>>& local,
+                          uint32_t base) {
+  for (auto& c : local)
+    for (uint32_t& i : c) i += base;
+  if (store.empty())
+    store.swap(local);
+  else
+    store.insert(store.end(), local.begin(), local.end());
+}
 
 // Rest state of stencil s from the rest positions (DESIGN 1.4): k_p is the rest mesh's own
 // curvature and r_p its bending vector in its bisector frame (both zero on a flat sheet).
@@ -274,7 +304,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     ps.velocity[base + i] = Vec3f::Zero();
   }
 
-  topo.vertexArea = {};  // consumed: free each piece of the topology as soon as it is used
+  release(topo.vertexArea);  // consumed: free each piece of the topology as soon as it is used
   double lengthSum = 0;
   for (const auto& e : topo.edges) lengthSum += (toF(positions[e[0]]) - toF(positions[e[1]])).norm();
   sheet.meanEdgeLength = float(lengthSum / double(topo.edges.size()));
@@ -287,11 +317,10 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
       w.edges.compliance.assign(w.edges.size(), 0.0f);
       w.edges.lambda.assign(w.edges.size(), 0.0f);
     }
-    w.edges.reserve(w.edges.size() + topo.edges.size());
+    w.edges.restLength.reserve(w.edges.size() + topo.edges.size());
     for (size_t e = 0; e < topo.edges.size(); ++e) {
       const auto [a, b] = topo.edges[e];
       const double length = (toF(positions[a]) - toF(positions[b])).cast<double>().norm();
-      w.edges.particles.push_back({base + a, base + b});
       w.edges.restLength.push_back(float(length));
       // Per-unit-sheet compliance alpha_s: energy density k_s/2 eps^2 with k_s = 1/alpha_s
       // over the edge's area share A_e gives alpha_e = alpha_s L^2 / A_e (resolution independent).
@@ -299,13 +328,16 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
       w.edges.compliance.push_back(float(double(desc.material.stretchCompliance) * length * length / double(topo.edgeArea[e])));
       w.edges.lambda.push_back(0.0f);
     }
+    appendShifted(w.edges.particles, topo.edges, base);
   }
-  topo.edges = {};
-  topo.edgeArea = {};
+  release(topo.edges);
+  release(topo.edgeArea);
   const uint32_t sheetIndex = uint32_t(w.sheets.size());
   const bool plastic = desc.systems & (kSystemPlasticity | kSystemDamage);
   if ((desc.systems & kSystemBend) && desc.material.bendingStiffness > 0) {
-    w.stencils.reserve(w.stencils.size() + topo.stencils.size());
+    const size_t count = w.stencils.size() + topo.stencils.size();
+    w.stencils.K.reserve(count), w.stencils.compliance.reserve(count);
+    w.stencils.lambdaX.reserve(count), w.stencils.lambdaY.reserve(count), w.stencils.lambdaZ.reserve(count);
     auto restD = [&](uint32_t i) { return toF(positions[i]).cast<double>().eval(); };
     // A rest mesh that is not flat keeps its shape: its rest angles start the rest state.
     bool curved = false;
@@ -316,15 +348,17 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     }
     for (const auto& st : topo.stencils) {
       const BendingRest<double> r = bendingRest<double>(restD(st[0]), restD(st[1]), restD(st[2]), restD(st[3]));
-      w.stencils.particles.push_back({base + st[0], base + st[1], base + st[2], base + st[3]});
       w.stencils.K.push_back(Vec4f(float(r.K[0]), float(r.K[1]), float(r.K[2]), float(r.K[3])));
       // alpha_b = (A0 + A1) / (3 k_b) with k_b = B / 3 (DESIGN 1.3 calibration).
       w.stencils.compliance.push_back(float(r.areaSum / double(desc.material.bendingStiffness)));
       w.stencils.lambdaX.push_back(0.0f);
       w.stencils.lambdaY.push_back(0.0f);
       w.stencils.lambdaZ.push_back(0.0f);
-      if (w.stencils.hasRestState() || plastic || curved) addRestState(w, w.stencils.size() - 1, sheetIndex);
     }
+    const size_t first = w.stencils.size();
+    appendShifted(w.stencils.particles, topo.stencils, base);
+    if (w.stencils.hasRestState() || plastic || curved)
+      for (size_t s = first; s < w.stencils.size(); ++s) addRestState(w, s, sheetIndex);
   }
   w.plasticMaterials.push_back({desc.material.yieldCurvature, desc.material.weakening,
                                 bool(desc.systems & kSystemPlasticity), bool(desc.systems & kSystemDamage)});
@@ -602,7 +636,7 @@ void bake(WorldState& w) {
   } else {
     w.stretchAdjacency = {};
     w.bendAdjacency = {};
-    w.jacobiDelta = {};
+    release(w.jacobiDelta);
   }
   // Tethers for sheets whose stretch is on and inextensible; only permanent pins anchor them.
   std::vector<std::pair<uint32_t, uint32_t>> tethered;
