@@ -7,13 +7,16 @@
 
 #include "crease/grid.hpp"
 #include "crease/world.hpp"
+#include "engine/src/world_state.hpp"
 
 using namespace crease;
 
 namespace {
 
-enum Variant { kColoredSimd, kColoredScalar, kSerial };
-const char* kVariantNames[] = {"colored-gs", "colored-gs-scalar", "serial-gs"};
+// colored-gs as shipped (AVX2, banded layout on large sheets); the scalar kernels; mesh-order
+// Gauss-Seidel; and colored-gs with the flat layout (every colour one range over the sheet).
+enum Variant { kColoredSimd, kColoredScalar, kSerial, kColoredFlat };
+const char* kVariantNames[] = {"colored-gs", "colored-gs-scalar", "serial-gs", "colored-gs-flat"};
 
 void BM_Step(benchmark::State& state) {
   const int n = int(state.range(0));
@@ -33,7 +36,8 @@ void BM_Step(benchmark::State& state) {
   SolverSettings solver;
   solver.iterations = 5;
   solver.method = variant == kSerial ? SolverMethod::kSerialGaussSeidel : SolverMethod::kColoredGaussSeidel;
-  solver.vectorize = variant == kColoredSimd;
+  solver.vectorize = variant != kColoredScalar;
+  world.state().banding = variant != kColoredFlat;
   world.setSolver(solver);
   SheetId id;
   if (!world.addSheet(s, &id).ok()) return state.SkipWithError("sheet refused");
@@ -54,7 +58,7 @@ void sweep(benchmark::internal::Benchmark* b) {
   b->ArgNames({"n", "threads", "variant"});
   for (int n : {11, 64, 128, 256, 512})
     for (int threads : {1, 2})
-      for (int v : {kColoredSimd, kColoredScalar, kSerial}) {
+      for (int v : {kColoredSimd, kColoredScalar, kSerial, kColoredFlat}) {
         if (v == kSerial && threads > 1) continue;  // serial-gs is one thread by definition
         b->Args({n, threads, v});
       }

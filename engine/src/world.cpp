@@ -97,7 +97,52 @@ void release(std::vector<T>& v) {
 
 SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
 
-SweepRanges toRanges(const Colouring& c) { return {c.colourStart, c.colours, c.hasOverflow, c.lowerBound}; }
+// The banded layout of a colouring (SweepRanges) and the store order that realises it, or
+// false when some constraint reaches past the next band (the caller then uses one band).
+template <size_t N>
+bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> constraints, uint32_t bandSize,
+                  int bands, SweepRanges* ranges, std::vector<uint32_t>* order) {
+  const int evenBands = (bands + 1) / 2;
+  const auto slotOf = [&](uint32_t band) { return band % 2 == 0 ? band / 2 : uint32_t(evenBands) + band / 2; };
+  const uint32_t colours = uint32_t(c.colours), overflowKey = uint32_t(bands) * colours;
+  std::vector<uint32_t> key(constraints.size());
+  for (size_t r = 0; r + 1 < c.colourStart.size(); ++r)
+    for (uint32_t k = c.colourStart[r]; k < c.colourStart[r + 1]; ++k) {
+      const uint32_t i = c.order[k];
+      if (int(r) >= c.colours) {
+        key[i] = overflowKey;
+        continue;
+      }
+      const auto [lo, hi] = std::minmax_element(constraints[i].begin(), constraints[i].end());
+      const uint32_t band = *lo / bandSize;
+      if (*hi / bandSize > band + 1) return false;
+      key[i] = slotOf(band) * colours + uint32_t(r);
+    }
+  // Counting sort by key, stable: within a range the constraints keep their order.
+  ranges->start.assign(overflowKey + (c.hasOverflow ? 2 : 1), 0);
+  for (uint32_t k : key) ++ranges->start[k + 1];
+  for (size_t r = 1; r < ranges->start.size(); ++r) ranges->start[r] += ranges->start[r - 1];
+  std::vector<uint32_t> cursor(ranges->start.begin(), ranges->start.end() - 1);
+  order->resize(constraints.size());
+  for (uint32_t i = 0; i < key.size(); ++i) (*order)[cursor[key[i]]++] = i;
+  ranges->colours = c.colours;
+  ranges->hasOverflow = c.hasOverflow;
+  ranges->lowerBound = c.lowerBound;
+  ranges->bands = bands;
+  ranges->evenBands = evenBands;
+  return true;
+}
+
+// Colours a store's constraints and lays them out in bands (falling back to one band).
+template <size_t N>
+SweepRanges layOut(std::span<const std::array<uint32_t, N>> constraints, std::span<const uint8_t> written,
+                   uint32_t bandSize, int bands, std::vector<uint32_t>* order) {
+  const Colouring c = colourConstraints(constraints, written);
+  SweepRanges ranges;
+  if (!bandedLayout<N>(c, constraints, bandSize, bands, &ranges, order))
+    bandedLayout<N>(c, constraints, UINT32_MAX, 1, &ranges, order);
+  return ranges;
+}
 
 }  // namespace
 
@@ -613,17 +658,21 @@ void bake(WorldState& w) {
   std::vector<uint8_t> written(w.particles.size());
   for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
   if (w.solver.method == SolverMethod::kColoredGaussSeidel) {
-    const Colouring ce = colourConstraints(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written);
+    // Bands of about kBandParticles particles when there are enough of them to share out.
+    const size_t n = w.particles.size();
+    const int bands = w.banding ? int(std::min<size_t>(n / WorldState::kBandParticles, 1u << 16)) : 0;
+    const uint32_t bandSize = bands >= WorldState::kMinBands ? uint32_t((n + bands - 1) / bands) : UINT32_MAX;
+    const int bandCount = bands >= WorldState::kMinBands ? bands : 1;
+    std::vector<uint32_t> order;
+    w.stretchSweep = layOut(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written, bandSize, bandCount, &order);
+    permute(order, w.edges.particles, w.edges.restLength);
+    if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);
     StencilStore& ss = w.stencils;
-    permute(ce.order, w.edges.particles, w.edges.restLength);
-    if (w.edges.compliant()) permute(ce.order, w.edges.compliance, w.edges.lambda);
-    w.stretchSweep = toRanges(ce);
-    const Colouring cs = colourConstraints(std::span<const std::array<uint32_t, 4>>(w.stencils.particles), written);
-    permute(cs.order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
+    w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written, bandSize, bandCount, &order);
+    permute(order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
     if (ss.hasRestState())
-      permute(cs.order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
+      permute(order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
               ss.baseCompliance, ss.sheet, ss.restCurvature);
-    w.bendSweep = toRanges(cs);
   } else {
     w.stretchSweep = serialRanges(w.edges.size());
     w.bendSweep = serialRanges(w.stencils.size());
@@ -659,8 +708,8 @@ void bake(WorldState& w) {
 // when it gave one, else oneTBB with a static partition in the current arena. Inline when
 // one thread or a small range (small sheets pay no threading).
 template <class F>
-static void parallelBlocks(const WorldState& w, size_t begin, size_t end, F&& body) {
-  if (w.threads == 1 || end - begin < WorldState::kParallelThreshold) return body(begin, end);
+static void parallelBlocks(const WorldState& w, size_t begin, size_t end, size_t grain, F&& body) {
+  if (w.threads == 1 || end - begin <= grain) return body(begin, end);
   if (w.hostFor.run) {
     using Body = std::remove_reference_t<F>;
     struct Context {
@@ -671,30 +720,39 @@ static void parallelBlocks(const WorldState& w, size_t begin, size_t end, F&& bo
       const Context& x = *static_cast<Context*>(c);
       (*x.body)(x.begin + b, x.begin + e);
     };
-    w.hostFor.run(w.hostFor.host, end - begin, WorldState::kBlockSize, run, &context);
+    w.hostFor.run(w.hostFor.host, end - begin, grain, run, &context);
     return;
   }
   tbb::parallel_for(
-      tbb::blocked_range<size_t>(begin, end, WorldState::kBlockSize),
+      tbb::blocked_range<size_t>(begin, end, grain),
       [&](const tbb::blocked_range<size_t>& b) { body(b.begin(), b.end()); }, tbb::static_partitioner());
+}
+
+// Independent work over [0, n), in parallel blocks when large enough.
+template <class F>
+static void forRange(const WorldState& w, size_t n, F&& body) {
+  if (n < WorldState::kParallelThreshold) return body(size_t(0), n);
+  parallelBlocks(w, 0, n, WorldState::kBlockSize, body);
 }
 
 template <class F>
 static void sweep(const WorldState& w, const SweepRanges& r, F&& solve) {
-  for (size_t k = 0; k + 1 < r.start.size(); ++k) {
-    const size_t begin = r.start[k], end = r.start[k + 1];
-    if (int(k) >= r.colours) {  // the overflow set
-      solve(begin, end, false);
-      continue;
-    }
-    parallelBlocks(w, begin, end, [&](size_t b, size_t e) { solve(b, e, true); });
+  if (r.bands == 1) {
+    for (int k = 0; k < r.colours; ++k)
+      forRange(w, r.start[k + 1] - r.start[k], [&, k](size_t b, size_t e) { solve(r.start[k] + b, r.start[k] + e, true); });
+  } else {
+    // Even bands in parallel, then odd bands; each band runs through its colours in turn.
+    const auto bandsOf = [&](size_t first, size_t last) {
+      for (size_t slot = first; slot < last; ++slot)
+        for (int k = 0; k < r.colours; ++k) {
+          const size_t range = r.range(int(slot), k);
+          solve(r.start[range], r.start[range + 1], true);
+        }
+    };
+    parallelBlocks(w, 0, size_t(r.evenBands), 1, bandsOf);
+    parallelBlocks(w, size_t(r.evenBands), size_t(r.bands), 1, bandsOf);
   }
-}
-
-// Independent work over [0, n).
-template <class F>
-static void forRange(const WorldState& w, size_t n, F&& body) {
-  parallelBlocks(w, 0, n, body);
+  if (r.hasOverflow) solve(r.start[r.overflowRange()], r.start[r.overflowRange() + 1], false);
 }
 
 // One substep of DESIGN 1.1.
@@ -851,13 +909,15 @@ WorldInfo World::info() const {
   i.stretchColourBound = w.stretchSweep.lowerBound;
   i.bendColourBound = w.bendSweep.lowerBound;
   const auto overflow = [](const SweepRanges& r) -> size_t {
-    return r.hasOverflow ? r.start[r.colours + 1] - r.start[r.colours] : 0;
+    return r.hasOverflow ? r.start[r.overflowRange() + 1] - r.start[r.overflowRange()] : 0;
   };
   i.stretchOverflow = overflow(w.stretchSweep);
   i.bendOverflow = overflow(w.bendSweep);
-  const auto sizes = [](const SweepRanges& r) {
-    std::vector<uint32_t> out;
-    for (size_t k = 0; k + 1 < r.start.size(); ++k) out.push_back(r.start[k + 1] - r.start[k]);
+  const auto sizes = [&](const SweepRanges& r) {  // summed over bands, the overflow last
+    std::vector<uint32_t> out(r.colours, 0);
+    for (int slot = 0; slot < r.bands; ++slot)
+      for (int k = 0; k < r.colours; ++k) out[k] += r.start[r.range(slot, k) + 1] - r.start[r.range(slot, k)];
+    if (r.hasOverflow) out.push_back(uint32_t(overflow(r)));
     return out;
   };
   i.stretchColourSizes = sizes(w.stretchSweep);

@@ -80,7 +80,8 @@ std::vector<std::byte> serialize(WorldState& w) {
 uint32_t rangeColour(size_t range, const SweepRanges& r) {
   static constexpr uint32_t kPalette[] = {0xe6194bff, 0x3cb44bff, 0xffe119ff, 0x4363d8ff, 0xf58231ff, 0x911eb4ff,
                                           0x46f0f0ff, 0xf032e6ff, 0xbcf60cff, 0xfabebeff, 0x008080ff, 0xe6beffff};
-  return int(range) >= r.colours ? 0xffffffffu : kPalette[range % std::size(kPalette)];
+  if (range >= r.overflowRange() || r.colours == 0) return 0xffffffffu;
+  return kPalette[(range % size_t(r.colours)) % std::size(kPalette)];
 }
 
 }  // namespace

@@ -68,12 +68,21 @@ struct IdSlots {
   }
 };
 
-// A sweep's constraint ranges: colours in order, the serial overflow set last.
+// A sweep's constraint ranges. Large sheets are cut into bands of consecutive particles, and
+// a constraint belongs to the band of its lowest particle (it reaches at most into the next
+// band); the store is sorted by band, then colour, so range j * colours + k holds band slot j's
+// constraints of colour k, and the serial overflow set comes last. Band slots list the even
+// bands first: no two even (or odd) bands share a particle, so each half runs in parallel,
+// and a band's particles stay in cache through all its colours. One band = the flat layout.
 struct SweepRanges {
   std::vector<uint32_t> start;  // range r is [start[r], start[r+1])
   int colours = 0;
   bool hasOverflow = false;
   int lowerBound = 0;  // the most constraints writing one particle
+  int bands = 1, evenBands = 1;  // band slots [0, evenBands) are the even bands
+
+  size_t range(int slot, int colour) const { return size_t(slot) * size_t(colours) + size_t(colour); }
+  size_t overflowRange() const { return size_t(bands) * size_t(colours); }
 };
 
 class WorldState {
@@ -114,6 +123,11 @@ class WorldState {
   // Sweeps below this many constraints run inline on the calling thread.
   static constexpr size_t kParallelThreshold = 8192;
   static constexpr size_t kBlockSize = 512;
+  // colored-gs lays large sheets out in bands of about this many particles (SweepRanges),
+  // given at least kMinBands of them; `banding = false` keeps the flat layout (benchmarks).
+  static constexpr size_t kBandParticles = 4096;
+  static constexpr int kMinBands = 4;
+  bool banding = true;
   // Long-range attachments per free particle of an inextensible pinned sheet.
   static constexpr int kTethersPerParticle = 2;
 };

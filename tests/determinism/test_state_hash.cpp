@@ -16,10 +16,11 @@ TEST_CASE("determinism: the same scene run twice gives the same state_hash", "[d
 }
 
 TEST_CASE("determinism: state_hash is identical at 1, 2, 3 and 8 threads", "[determinism]") {
-  // Large enough that colours are split across threads.
-  for (const char* scene : {"hang.json", "drape.json"}) {
-    INFO(scene);
-    const std::vector<std::string> big = {"duration=0.25", "sheet.grid.resolution=[96,96]"};
+  // Large enough that colours are split across threads (96^2), and laid out in bands (160^2).
+  for (const auto& [scene, n] : {std::pair{"hang.json", 96}, std::pair{"drape.json", 96}, std::pair{"hang.json", 160}}) {
+    INFO(scene << " at " << n);
+    const std::string resolution = "sheet.grid.resolution=[" + std::to_string(n) + "," + std::to_string(n) + "]";
+    const std::vector<std::string> big = {n > 100 ? "duration=0.1" : "duration=0.25", resolution};
     const Metrics one = test::runSceneFile(scene, big, 1);
     for (int threads : {2, 3, 8}) {
       const Metrics many = test::runSceneFile(scene, big, threads);

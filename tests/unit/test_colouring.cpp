@@ -69,6 +69,47 @@ TEST_CASE("colouring: the world's sweeps are contiguous colour ranges with no sh
   CHECK(s.bendSweep.start.back() == s.stencils.size());
 }
 
+namespace {
+
+// A world's sweep layout is valid: every range of one band and colour has no written particle
+// twice, and within each half (even bands, odd bands) no written particle is reached from two
+// bands, so a half's bands may run at once.
+template <size_t N>
+void checkLayout(const std::vector<std::array<uint32_t, N>>& constraints, const SweepRanges& r,
+                 const std::vector<uint8_t>& pinned) {
+  REQUIRE(r.start.back() == constraints.size());
+  for (auto [first, last] : {std::pair{0, r.evenBands}, std::pair{r.evenBands, r.bands}}) {
+    std::vector<int> bandOf(pinned.size(), -1);
+    for (int slot = first; slot < last; ++slot)
+      for (int k = 0; k < r.colours; ++k) {
+        std::set<uint32_t> touched;
+        for (uint32_t c = r.start[r.range(slot, k)]; c < r.start[r.range(slot, k) + 1]; ++c)
+          for (uint32_t p : constraints[c]) {
+            if (pinned[p]) continue;
+            CHECK(touched.insert(p).second);
+            CHECK((bandOf[p] == -1 || bandOf[p] == slot));
+            bandOf[p] = slot;
+          }
+      }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("colouring: large sheets are laid out in bands whose halves share no particle", "[unit][colouring]") {
+  for (GridPattern pattern : {GridPattern::kRegular, GridPattern::kAlternating, GridPattern::kEquilateral}) {
+    const auto w = gridWorld(pattern, 160);
+    const WorldInfo info = w->info();  // bakes
+    const WorldState& s = w->state();
+    INFO("pattern " << int(pattern));
+    CHECK(s.stretchSweep.bands == 6);  // 25,600 particles in bands of about 4,096
+    CHECK(s.bendSweep.bands == 6);
+    CHECK(info.bendColours <= 17);
+    checkLayout(s.edges.particles, s.stretchSweep, s.pinned);
+    checkLayout(s.stencils.particles, s.bendSweep, s.pinned);
+  }
+}
+
 TEST_CASE("colouring: a constraint that finds no free colour goes to the overflow set", "[unit][colouring]") {
   // 70 edges sharing particle 0: at most 64 colours, the rest overflow.
   std::vector<std::array<uint32_t, 2>> star;
