@@ -383,7 +383,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
       if (name == "colored-gs") scene.solver.method = SolverMethod::kColoredGaussSeidel;
       else if (name == "serial-gs") scene.solver.method = SolverMethod::kSerialGaussSeidel;
       else if (name == "jacobi") scene.solver.method = SolverMethod::kJacobi;
-      else if (name == "pbd") m.fail("method 'pbd' is not available in this version of Crease yet");
+      else if (name == "pbd") scene.solver.method = SolverMethod::kPbd;
       else m.fail("unknown method '" + name + "' (known: colored-gs, serial-gs, jacobi, pbd)");
     }
   }
@@ -469,6 +469,7 @@ std::string methodName(SolverMethod m) {
     case SolverMethod::kColoredGaussSeidel: return "colored-gs";
     case SolverMethod::kSerialGaussSeidel: return "serial-gs";
     case SolverMethod::kJacobi: return "jacobi";
+    case SolverMethod::kPbd: return "pbd";
   }
   return "unknown";
 }

@@ -245,7 +245,7 @@ Status World::setSolver(const SolverSettings& s) {
   if (s.iterations < 1) return invalid("solver iterations must be at least 1");
   if (!std::isfinite(s.damping) || s.damping < 0) return invalid("solver damping must be non-negative and finite (1/s)");
   if (s.method != SolverMethod::kColoredGaussSeidel && s.method != SolverMethod::kSerialGaussSeidel &&
-      s.method != SolverMethod::kJacobi)
+      s.method != SolverMethod::kJacobi && s.method != SolverMethod::kPbd)
     return invalid("unknown solver method");
   if (!(s.relaxation > 0 && s.relaxation < 2)) return invalid("solver relaxation must be in (0, 2)");
   if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
@@ -657,7 +657,7 @@ Status World::setHandleTarget(HandleId id, Vec3 offset, float seconds) {
 void bake(WorldState& w) {
   std::vector<uint8_t> written(w.particles.size());
   for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
-  if (w.solver.method == SolverMethod::kColoredGaussSeidel) {
+  if (w.solver.method == SolverMethod::kColoredGaussSeidel || w.solver.method == SolverMethod::kPbd) {
     // Bands of about kBandParticles particles when there are enough of them to share out.
     const size_t n = w.particles.size();
     const int bands = w.banding ? int(std::min<size_t>(n / WorldState::kBandParticles, 1u << 16)) : 0;
@@ -811,6 +811,9 @@ static void substep(WorldState& w, float h) {
   std::fill(w.stencils.lambdaX.begin(), w.stencils.lambdaX.end(), 0.0f);
   std::fill(w.stencils.lambdaY.begin(), w.stencils.lambdaY.end(), 0.0f);
   std::fill(w.stencils.lambdaZ.begin(), w.stencils.lambdaZ.end(), 0.0f);
+  // XPBD's alpha~ = alpha / h^2; plain PBD has no compliance (alpha~ = 0: every projection is
+  // complete, and the multipliers, though summed, never feed back).
+  const float complianceScale = w.solver.method == SolverMethod::kPbd ? 0.0f : invH2;
   for (int it = 0; it < w.solver.iterations; ++it) {
     sweep(w, w.tetherSweep, [&](size_t b, size_t e, bool) { solveTethers(w.tethers, ps, b, e); });
     if (w.solver.method == SolverMethod::kJacobi) {
@@ -826,17 +829,17 @@ static void substep(WorldState& w, float h) {
     }
     sweep(w, w.stretchSweep, [&](size_t b, size_t e, bool independent) {
       if (independent && w.useAvx2)
-        solveStretchAvx2(w.edges, ps, b, e, invH2);
+        solveStretchAvx2(w.edges, ps, b, e, complianceScale);
       else
-        solveStretch(w.edges, ps, b, e, invH2);
+        solveStretch(w.edges, ps, b, e, complianceScale);
     });
     sweep(w, w.bendSweep, [&](size_t b, size_t e, bool independent) {
       if (w.stencils.hasRestState())
-        solveBendingWithRest(w.stencils, ps, b, e, invH2);
+        solveBendingWithRest(w.stencils, ps, b, e, complianceScale);
       else if (independent && w.useAvx2)
-        solveBendingAvx2(w.stencils, ps, b, e, invH2);
+        solveBendingAvx2(w.stencils, ps, b, e, complianceScale);
       else
-        solveBending(w.stencils, ps, b, e, invH2);
+        solveBending(w.stencils, ps, b, e, complianceScale);
     });
     if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
     if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);

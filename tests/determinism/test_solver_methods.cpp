@@ -85,3 +85,23 @@ TEST_CASE("solver: after 5 iterations colored-gs leaves a residual within 10% of
   CHECK(colored > 0);
   CHECK(colored <= 1.1 * serial);
 }
+
+TEST_CASE("solver: plain pbd is deterministic, and its stiffness depends on the iteration count",
+          "[determinism][solver][pbd]") {
+  const std::vector<std::string> o = {"duration=0.25", "sheet.grid.resolution=[160,160]", "solver.method=pbd"};
+  const Metrics one = test::runSceneFile("hang.json", o, 1);
+  CHECK(one.method == "pbd");
+  CHECK(test::runSceneFile("hang.json", o, 2).stateHash == one.stateHash);
+  // The cantilever settles lower with fewer iterations: PBD's bending is as stiff as its
+  // iterations make it (and ignores the material's stiffness: 10x softer sags the same).
+  auto sag = [](int iterations, const char* stiffness) {
+    return test::runSceneFile("cantilever.json", {"duration=3", "solver.damping=4", "solver.method=pbd",
+                                                  "solver.iterations=" + std::to_string(iterations),
+                                                  std::string("sheet.material.bending_stiffness=") + stiffness})
+        .maxDrop;
+  };
+  const double at50 = sag(50, "3e-4"), at200 = sag(200, "3e-4");
+  INFO("pbd tip drop: " << at50 << " m at 50 iterations, " << at200 << " m at 200");
+  CHECK(at200 < 0.8 * at50);
+  CHECK(sag(50, "3e-5") == Approx(at50).epsilon(1e-3));
+}

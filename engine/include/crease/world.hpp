@@ -29,6 +29,8 @@ enum class SolverMethod {
   kColoredGaussSeidel,  // colour by colour, each colour in parallel (default)
   kSerialGaussSeidel,   // mesh order, one thread
   kJacobi,              // every constraint reads the sweep's old positions; averaged, relaxed corrections
+  kPbd,                 // plain PBD (Mueller et al. 2007): colored-gs sweeps that project every constraint
+                        // fully (stiffness 1, no compliance): stiffness then depends on iterations and dt
 };
 
 struct Material {
