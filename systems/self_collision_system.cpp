@@ -120,7 +120,7 @@ SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>
   return m;
 }
 
-void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness,
+void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction,
                       std::vector<SelfContact>& contacts) {
   if (mesh.triangles.empty()) return;
   auto moved = [&](uint32_t i) { return (Vec3f(ps.p(i)) - ps.position[i]).norm(); };
@@ -164,27 +164,43 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         // A vertex on the surface takes the triangle's normal, on the side it comes from.
         const float side = n.dot(gap) != 0.0f ? (n.dot(gap) > 0 ? 1.0f : -1.0f) : (n.dot(Vec3f(ps.p(v)) - x) <= 0 ? 1.0f : -1.0f);
         const Vec3f direction = distance > 1e-3f * thickness ? Vec3f(gap / distance) : Vec3f(side * n.normalized());
-        contacts.push_back({{v, t[0], t[1], t[2]}, {1.0f, -w[0], -w[1], -w[2]}, direction, thickness});
+        contacts.push_back({{v, t[0], t[1], t[2]}, {1.0f, -w[0], -w[1], -w[2]}, direction, thickness, friction});
       }
     }
   }
 }
 
-void solveSelfContacts(ParticleStore& ps, const std::vector<SelfContact>& contacts) {
-  for (const SelfContact& c : contacts) {
+void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts) {
+  // Moves the contact's particles so their weighted sum (the vertex relative to its point on
+  // the triangle) changes by `relative`.
+  auto shift = [&](const SelfContact& c, float denom, const Vec3f& relative) {
+    for (int k = 0; k < 4; ++k) {
+      const float w = ps.inverseMass(c.particles[k]);
+      if (w != 0.0f) ps.p(c.particles[k]) += (w * c.weights[k] / denom) * relative;
+    }
+  };
+  for (SelfContact& c : contacts) {
     Vec3f sum = Vec3f::Zero();
     float denom = 0.0f;
     for (int k = 0; k < 4; ++k) {
       sum += c.weights[k] * Vec3f(ps.p(c.particles[k]));
       denom += c.weights[k] * c.weights[k] * ps.inverseMass(c.particles[k]);
     }
+    if (!(denom > 0.0f)) continue;
     const float violation = c.normal.dot(sum) - c.thickness;
-    if (violation >= 0.0f || !(denom > 0.0f)) continue;
-    const float dl = -violation / denom;
-    for (int k = 0; k < 4; ++k) {
-      const float w = ps.inverseMass(c.particles[k]);
-      if (w != 0.0f) ps.p(c.particles[k]) += (w * c.weights[k] * dl) * c.normal;
+    if (violation < 0.0f) {
+      shift(c, denom, -violation * c.normal);
+      c.normalShift -= violation;
     }
+    if (c.normalShift <= 0.0f || c.friction == 0.0f) continue;
+    Vec3f slip = Vec3f::Zero();  // relative motion over the substep
+    for (int k = 0; k < 4; ++k) slip += c.weights[k] * (Vec3f(ps.p(c.particles[k])) - ps.position[c.particles[k]]);
+    const Vec3f free = slip - c.normal.dot(slip) * c.normal - c.frictionShift;
+    const float length = free.norm();
+    const float limit = c.friction * c.normalShift;
+    const Vec3f total = length <= limit ? Vec3f(-free) : Vec3f(-free * (limit / length));
+    shift(c, denom, total - c.frictionShift);
+    c.frictionShift = total;
   }
 }
 

@@ -28,6 +28,9 @@ struct SelfContact {
   std::array<float, 4> weights;  // sum to zero
   Vec3f normal;                  // unit, from the second closest point to the first
   float thickness;               // t_c, m
+  float friction;                // Coulomb coefficient between the layers
+  float normalShift = 0;         // relative normal correction so far this substep, m
+  Vec3f frictionShift = Vec3f::Zero();  // relative tangential correction by friction so far, m
 };
 
 // What self-collision needs of a sheet, in global particle indices, built once.
@@ -42,9 +45,11 @@ SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>
                                          uint32_t count);
 
 // Appends the vertex-triangle contacts of one sheet.
-void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness,
+void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction,
                       std::vector<SelfContact>& contacts);
 
-void solveSelfContacts(ParticleStore& ps, const std::vector<SelfContact>& contacts);
+// One Gauss-Seidel pass: push the vertex out of the triangle's slab, then Coulomb friction
+// on their relative motion over the substep, kept as a total as solveBoxContacts does.
+void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts);
 
 }  // namespace crease

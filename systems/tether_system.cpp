@@ -6,7 +6,19 @@
 namespace crease {
 
 void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
+                  const std::vector<std::array<uint32_t, 2>>& edges,
                   const std::vector<std::pair<uint32_t, uint32_t>>& sheetRanges, int perParticle, TetherStore& out) {
+  // Connected pieces (union-find with path halving; the smaller index becomes the root).
+  std::vector<uint32_t> piece(ps.size());
+  for (uint32_t i = 0; i < piece.size(); ++i) piece[i] = i;
+  auto root = [&](uint32_t i) {
+    while (piece[i] != i) i = piece[i] = piece[piece[i]];
+    return i;
+  };
+  for (const auto& [a, b] : edges) {
+    const uint32_t ra = root(a), rb = root(b);
+    if (ra != rb) piece[std::max(ra, rb)] = std::min(ra, rb);
+  }
   constexpr size_t kMaxAnchors = 256;
   constexpr int kMaxPerParticle = 4;
   perParticle = std::min(perParticle, kMaxPerParticle);
@@ -29,7 +41,8 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
     for (uint32_t i = begin; i < end; ++i) {
       if (pinned[i] || ps.inverseMass(i) == 0.0f) continue;
       nearest.clear();
-      for (uint32_t a : anchors) nearest.push_back({(ps.rest[i] - ps.rest[a]).norm(), a});
+      for (uint32_t a : anchors)
+        if (root(a) == root(i)) nearest.push_back({(ps.rest[i] - ps.rest[a]).norm(), a});
       const size_t k = std::min(nearest.size(), size_t(perParticle));
       std::partial_sort(nearest.begin(), nearest.begin() + k, nearest.end());
       for (size_t s = 0; s < k; ++s) {

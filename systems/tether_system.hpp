@@ -8,6 +8,7 @@
 // free particle alone (the pin has w = 0). Rest distances are straight lines on the rest
 // sheet: exact for convex flat sheets, conservative (tighter) across holes or notches.
 #include <cmath>
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -28,9 +29,11 @@ inline void solveTethers(const TetherStore& ts, ParticleStore& ps, size_t begin,
 }
 
 // Ties every free particle of [begin, end) to its `perParticle` nearest pinned particles
-// of the same range (by rest distance). Pins are subsampled to at most kMaxAnchors
-// candidates so building stays O(n) for pin regions of any size.
+// of the same range and the same connected piece of the mesh (joined by `edges`; a pin on
+// another piece does not hold it), by rest distance. Pins are subsampled to at most
+// kMaxAnchors candidates so building stays O(n) for pin regions of any size.
 void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
+                  const std::vector<std::array<uint32_t, 2>>& edges,
                   const std::vector<std::pair<uint32_t, uint32_t>>& sheetRanges, int perParticle, TetherStore& out);
 
 }  // namespace crease

@@ -692,7 +692,7 @@ void bake(WorldState& w) {
   for (const SheetRecord& s : w.sheets)
     if ((s.systems & kSystemStretch) && s.material.stretchCompliance == 0)
       tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount});
-  buildTethers(w.particles, w.pinned, tethered, WorldState::kTethersPerParticle, w.tethers);
+  buildTethers(w.particles, w.pinned, w.edges.particles, tethered, WorldState::kTethersPerParticle, w.tethers);
   const int slots = int(w.tethers.slotStart.size()) - 1;
   w.tetherSweep = {w.tethers.slotStart, slots, false};
   w.useAvx2 = w.solver.vectorize && cpuHasAvx2();
@@ -800,7 +800,7 @@ static void substep(WorldState& w, float h) {
   w.selfContacts.clear();
   for (const SheetRecord& s : w.sheets)
     if (s.systems & kSystemSelfCollision) {
-      findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, w.selfContacts);
+      findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, s.material.friction, w.selfContacts);
       ++prof.selfCollisionPasses;
     }
   prof.selfContacts = w.selfContacts.size();

@@ -39,7 +39,7 @@ struct Material {
   float stretchCompliance = 0.0f;    // per unit of sheet, m/N, >= 0 (0 = inextensible)
   float yieldCurvature = 10.0f;      // kappa, 1/m, > 0 (used by plasticity)
   float weakening = 0.8f;            // gamma, dimensionless, >= 0 (used by damage)
-  float friction = 0.3f;             // Coulomb coefficient against boxes, >= 0
+  float friction = 0.3f;             // Coulomb coefficient against boxes and between its own layers, >= 0
   float thickness = 1e-4f;           // m, > 0
   float collisionThickness = 0.0f;   // m, >= 0; 0 = a quarter of the mean edge length
 };
