@@ -32,7 +32,7 @@ struct HandleState {
   std::vector<float> releasedInverseMass;  // inverse masses to restore at release, 1/kg
   std::vector<KeyframeF> keys;
   double release;                        // s
-  bool driving = true;
+  uint8_t driving = 1;  // 1 while driving, 0 once released (a byte: snapshots copy it)
 };
 
 // Drives each active handle's particles to rest + offset(tEnd); releases handles whose
@@ -42,7 +42,7 @@ inline void driveHandles(ParticleStore& ps, std::vector<HandleState>& handles, d
     if (!h.driving) continue;
     if (tEnd > h.release) {
       for (size_t k = 0; k < h.particles.size(); ++k) ps.setInverseMass(h.particles[k], h.releasedInverseMass[k]);
-      h.driving = false;
+      h.driving = 0;
       continue;
     }
     const Vec3f offset = evaluateKeys(h.keys, tEnd);

@@ -27,22 +27,30 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
   std::vector<std::vector<std::array<uint32_t, 2>>> slots(perParticle);
   std::vector<std::vector<float>> lengths(perParticle);
   for (const auto& [begin, end] : sheetRanges) {
-    std::vector<uint32_t> anchors;
+    // Each piece's pins, sampled down to kMaxAnchors per piece: (piece, pin) sorted.
+    std::vector<std::pair<uint32_t, uint32_t>> pins;
     for (uint32_t i = begin; i < end; ++i)
-      if (pinned[i]) anchors.push_back(i);
-    if (anchors.empty()) continue;
-    if (anchors.size() > kMaxAnchors) {
-      std::vector<uint32_t> sampled;
-      const size_t stride = (anchors.size() + kMaxAnchors - 1) / kMaxAnchors;
-      for (size_t k = 0; k < anchors.size(); k += stride) sampled.push_back(anchors[k]);
-      anchors.swap(sampled);
+      if (pinned[i]) pins.push_back({root(i), i});
+    if (pins.empty()) continue;
+    std::sort(pins.begin(), pins.end());
+    std::vector<std::pair<uint32_t, uint32_t>> anchors;
+    for (size_t first = 0; first < pins.size();) {
+      size_t last = first;
+      while (last < pins.size() && pins[last].first == pins[first].first) ++last;
+      const size_t stride = (last - first + kMaxAnchors - 1) / kMaxAnchors;
+      for (size_t k = first; k < last; k += stride) anchors.push_back(pins[k]);
+      first = last;
     }
     std::vector<std::pair<float, uint32_t>> nearest;
     for (uint32_t i = begin; i < end; ++i) {
-      if (pinned[i] || ps.inverseMass(i) == 0.0f) continue;
+      // Structure alone decides (a particle a handle drives now is tethered too; the solve
+      // skips it while its mass is zero), so a rebake never changes the tethers.
+      if (pinned[i]) continue;
       nearest.clear();
-      for (uint32_t a : anchors)
-        if (root(a) == root(i)) nearest.push_back({(ps.rest[i] - ps.rest[a]).norm(), a});
+      const uint32_t piece = root(i);
+      const auto from = std::lower_bound(anchors.begin(), anchors.end(), std::pair{piece, 0u});
+      for (auto a = from; a != anchors.end() && a->first == piece; ++a)
+        nearest.push_back({(ps.rest[i] - ps.rest[a->second]).norm(), a->second});
       const size_t k = std::min(nearest.size(), size_t(perParticle));
       std::partial_sort(nearest.begin(), nearest.begin() + k, nearest.end());
       for (size_t s = 0; s < k; ++s) {

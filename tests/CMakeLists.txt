@@ -18,6 +18,10 @@ catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
 # The embedding example, and a host project built against the installed package and against
 # the source tree (labelled `package`: they configure and build a project of their own).
 add_test(NAME "example: tools/examples/embed runs a host loop on the host's arena" COMMAND crease_embed_example)
+# The accuracy sweep's tool, on a handful of runs: every run must give a finite error.
+add_test(NAME "accuracy: tools/accuracy_speed --quick writes its CSV with a number in every row"
+  COMMAND ${PROJECT_SOURCE_DIR}/tools/accuracy_speed --quick --out ${PROJECT_BINARY_DIR}/accuracy-quick
+    --bin ${PROJECT_BINARY_DIR}/bin)
 foreach(mode install subdirectory)
   add_test(NAME "package: a host project builds and runs against crease (${mode})"
     COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DBUILD=${PROJECT_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}

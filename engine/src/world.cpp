@@ -133,6 +133,20 @@ bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> c
   return true;
 }
 
+// The topology's own constraint order: by edge, or by a stencil's hinge edge, (min, max).
+// Empty when the store is in it already (a first bake); a rebake restores it before
+// colouring, so the same world always gets the same layout.
+template <size_t N>
+std::vector<uint32_t> canonicalOrder(const std::vector<std::array<uint32_t, N>>& c) {
+  const auto key = [&](uint32_t i) { return std::pair(std::min(c[i][0], c[i][1]), std::max(c[i][0], c[i][1])); };
+  std::vector<uint32_t> order(c.size());
+  std::iota(order.begin(), order.end(), 0u);
+  const auto less = [&](uint32_t a, uint32_t b) { return key(a) < key(b); };
+  if (std::is_sorted(order.begin(), order.end(), less)) return {};
+  std::stable_sort(order.begin(), order.end(), less);
+  return order;
+}
+
 // Colours a store's constraints and lays them out in bands (falling back to one band).
 template <size_t N>
 SweepRanges layOut(std::span<const std::array<uint32_t, N>> constraints, std::span<const uint8_t> written,
@@ -489,20 +503,19 @@ Status World::removeSheet(SheetId id) {
   return Status::success();
 }
 
-// The particle's own mass, as addSheet gave it: density times a third of the area of its
-// triangles on the rest sheet (summed in the same order, so the same bits).
-static float restInverseMass(const WorldState& w, const SheetRecord& s, uint32_t slot) {
-  double area = 0;
-  float vertexArea = 0;
+// The particles' own inverse masses, as addSheet gave them: density times a third of the
+// area of each particle's triangles on the rest sheet (summed in the same order: same bits).
+static std::vector<float> restInverseMasses(const WorldState& w, const SheetRecord& s) {
+  std::vector<float> vertexArea(s.particleCount, 0.0f);
   for (const auto& t : s.triangles) {
-    if (t[0] != slot && t[1] != slot && t[2] != slot) continue;
     const Vec3d a = w.particles.rest[s.particleBegin + t[0]].cast<double>();
     const Vec3d b = w.particles.rest[s.particleBegin + t[1]].cast<double>();
     const Vec3d c = w.particles.rest[s.particleBegin + t[2]].cast<double>();
-    area = 0.5 * (b - a).cross(c - a).norm();
-    vertexArea += float(area / 3.0);
+    const double area = 0.5 * (b - a).cross(c - a).norm();
+    for (uint32_t v : t) vertexArea[v] += float(area / 3.0);
   }
-  return float(1.0 / (double(s.material.density) * vertexArea));
+  for (float& x : vertexArea) x = float(1.0 / (double(s.material.density) * x));
+  return vertexArea;
 }
 
 Status World::pin(SheetId id, std::span<const uint32_t> particles) {
@@ -534,10 +547,11 @@ Status World::unpin(SheetId id, std::span<const uint32_t> particles) {
     if (i >= sheet->particleCount)
       return invalid("unpin particle " + std::to_string(i) + " is out of range (the sheet has " +
                      std::to_string(sheet->particleCount) + ")");
+  const std::vector<float> own = restInverseMasses(w, *sheet);
   for (uint32_t local : particles) {
     const uint32_t slot = sheet->slot(local), i = sheet->particleBegin + slot;
     if (!w.pinned[i]) continue;
-    const float inverseMass = restInverseMass(w, *sheet, slot);
+    const float inverseMass = own[slot];
     w.pinned[i] = 0;
     bool driven = false;  // a driving handle keeps it kinematic and gives the mass back at release
     for (HandleState& h : w.handles)
@@ -655,6 +669,17 @@ Status World::setHandleTarget(HandleId id, Vec3 offset, float seconds) {
 
 // Colours the constraint graph and permutes the stores so every colour is one range.
 void bake(WorldState& w) {
+  StencilStore& ss = w.stencils;
+  if (const std::vector<uint32_t> order = canonicalOrder(w.edges.particles); !order.empty()) {
+    permute(order, w.edges.particles, w.edges.restLength);
+    if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);
+  }
+  if (const std::vector<uint32_t> order = canonicalOrder(ss.particles); !order.empty()) {
+    permute(order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
+    if (ss.hasRestState())
+      permute(order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
+              ss.baseCompliance, ss.sheet, ss.restCurvature);
+  }
   std::vector<uint8_t> written(w.particles.size());
   for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
   if (w.solver.method == SolverMethod::kColoredGaussSeidel || w.solver.method == SolverMethod::kPbd) {
@@ -667,7 +692,6 @@ void bake(WorldState& w) {
     w.stretchSweep = layOut(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written, bandSize, bandCount, &order);
     permute(order, w.edges.particles, w.edges.restLength);
     if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);
-    StencilStore& ss = w.stencils;
     w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written, bandSize, bandCount, &order);
     permute(order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
     if (ss.hasRestState())
@@ -889,8 +913,9 @@ Status World::step(float dt) {
         if (i < sheet.particleBegin || i >= sheet.particleBegin + sheet.particleCount) continue;
         const uint32_t slot = uint32_t(i - sheet.particleBegin);  // named in the caller's numbering
         const uint32_t local = sheet.originalOf.empty() ? slot : sheet.originalOf[slot];
-        return Status::error(StatusCode::kNonFinite,
-                             "particle " + std::to_string(local) + " of sheet " + std::to_string(s) + " became non-finite");
+        const auto id = std::find(w.sheetIds.dense.begin(), w.sheetIds.dense.end(), uint32_t(s));  // its SheetId.index
+        return Status::error(StatusCode::kNonFinite, "particle " + std::to_string(local) + " of sheet " +
+                                                         std::to_string(id - w.sheetIds.dense.begin()) + " became non-finite");
       }
       return Status::error(StatusCode::kNonFinite, "particle " + std::to_string(i) + " became non-finite");
     }

@@ -1,4 +1,5 @@
 // What a host reads out of a world besides positions: vertex buffers, snapshots, debug lines.
+#include <cmath>
 #include <cstring>
 #include <span>
 #include <string>
@@ -90,11 +91,11 @@ Status World::copyVertices(SheetId id, std::span<float> out, size_t stride, size
                            size_t normalOffset) const {
   const SheetRecord* s = findSheet(*state_, id);
   if (!s) return Status::error(StatusCode::kStaleId, "no such sheet");
-  if (stride < 3 || positionOffset + 3 > stride || normalOffset + 3 > stride)
+  if (stride < 6 || positionOffset > stride - 3 || normalOffset > stride - 3)
     return invalid("vertex stride must hold 3 position and 3 normal floats at their offsets");
   const bool overlap = positionOffset < normalOffset + 3 && normalOffset < positionOffset + 3;
   if (overlap) return invalid("vertex position and normal offsets overlap");
-  if (out.size() < s->particleCount * stride) return invalid("vertex buffer is smaller than particles x stride");
+  if (out.size() / stride < s->particleCount) return invalid("vertex buffer is smaller than particles x stride");
   const std::vector<Vec3f>& x = state_->particles.position;
   std::vector<Vec3f> normal(s->particleCount, Vec3f::Zero());
   for (const auto& t : s->triangles) {
@@ -169,6 +170,24 @@ Status World::restore(std::span<const std::byte> in) {
   };
   forEachDynamicArray(c, fixed, sized);
   if (!ok || at != header.payloadSize) return invalid("snapshot payload does not match its world");
+  // A checksum is no guarantee: what would break the solver's assumptions is refused.
+  for (size_t i = 0; i < c.particles.size(); ++i) {
+    const bool finite = c.particles.predicted[i].allFinite() && c.particles.position[i].allFinite() &&
+                        c.particles.velocity[i].allFinite() && c.particles.inverseMass(i) >= 0;
+    if (!finite || (w.pinned[i] && c.particles.inverseMass(i) != 0))
+      return invalid("snapshot particle " + std::to_string(i) + " is not finite, or has mass where it is pinned");
+  }
+  for (const HandleState& h : c.handles)
+    if (h.driving > 1) return invalid("snapshot handle state is malformed");
+  for (const auto& keys : [&] {
+         std::vector<const std::vector<KeyframeF>*> all;
+         for (const BoxRecord& r : c.boxRecords) all.push_back(&r.keys);
+         for (const HandleState& h : c.handles) all.push_back(&h.keys);
+         return all;
+       }())
+    for (size_t k = 0; k < keys->size(); ++k)
+      if (!std::isfinite((*keys)[k].time) || !(*keys)[k].offset.allFinite() || (k > 0 && (*keys)[k].time < (*keys)[k - 1].time))
+        return invalid("snapshot keyframes are malformed");
   w.time = c.time;
   w.particles = std::move(c.particles);
   w.stencils.compliance.swap(c.stencils.compliance);

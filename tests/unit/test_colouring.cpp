@@ -126,3 +126,19 @@ TEST_CASE("colouring: a constraint that finds no free colour goes to the overflo
   CHECK(pinnedHub.colours == 1);
   CHECK_FALSE(pinnedHub.hasOverflow);
 }
+
+TEST_CASE("colouring: a rebake gives the same layout (the world's snapshots stay its own)", "[unit][colouring]") {
+  const auto w = gridWorld(GridPattern::kAlternating, 160);  // banded
+  w->info();                                                 // bakes
+  const WorldState& s = w->state();
+  const auto edges = s.edges.particles;
+  const auto stencils = s.stencils.particles;
+  std::vector<std::byte> saved(w->snapshotSize());
+  REQUIRE(w->snapshot(saved).ok());
+  SheetId id{0, 0};
+  REQUIRE(w->unpin(id, {}).ok());  // nothing to unpin, but it asks for a rebake
+  w->info();
+  CHECK(s.edges.particles == edges);
+  CHECK(s.stencils.particles == stencils);
+  CHECK(w->restore(saved).ok());
+}

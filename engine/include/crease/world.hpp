@@ -109,7 +109,7 @@ struct StepProfile {
          plasticityMs = 0;
   int64_t boxCollisionPasses = 0, selfCollisionPasses = 0, plasticityPasses = 0;
   size_t boxContacts = 0, selfContacts = 0;  // found in the last substep
-  int64_t plasticEvents = 0;                 // stencils whose plastic curvature moved during the step
+  int64_t plasticEvents = 0;                 // yield events: stencils whose plastic curvature moved, summed over substeps
 };
 
 // Debug drawing (see World::debugDraw): lines and points in world space, colours as 0xRRGGBBAA.
@@ -139,6 +139,9 @@ struct WorldDesc {
 
 class WorldState;
 
+// A World is used from one thread at a time (its own parallelism is inside step()); queries
+// marked const may still finish a pending bake, so they are not safe to call concurrently.
+
 class World {
  public:
   World();  // the defaults of WorldDesc
@@ -163,8 +166,8 @@ class World {
   Status unpin(SheetId sheet, std::span<const uint32_t> particles);  // back to their own mass
   Status addBox(const BoxDesc& desc, BoxId* id);
   Status removeBox(BoxId box);
-  // Moves the box so its min corner reaches `min` (m) `seconds` from now, linearly (0: at the
-  // next step's end); replaces its keyframes.
+  // Moves the box so its min corner reaches `min` (m) `seconds` from now, linearly; replaces
+  // its keyframes. (0 jumps there in the next substep: give fast boxes a time to travel.)
   Status setBoxTarget(BoxId box, Vec3 min, float seconds);
   Status addHandle(const HandleDesc& desc, HandleId* id);
   Status removeHandle(HandleId handle);         // its particles get their mass back
