@@ -2,6 +2,7 @@ find_package(Catch2 2.13 REQUIRED)
 include(Catch)
 
 file(GLOB_RECURSE CREASE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER CREASE_TEST_SOURCES EXCLUDE REGEX "/(fuzz|consumer)/")  # libFuzzer targets, the host project
 add_executable(crease_tests ${CREASE_TEST_SOURCES})
 find_package(nlohmann_json 3 REQUIRED)
 target_link_libraries(crease_tests PRIVATE crease_scene Catch2::Catch2 nlohmann_json::nlohmann_json)

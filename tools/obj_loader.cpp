@@ -28,8 +28,14 @@ ObjMesh loadObj(const std::filesystem::path& file, size_t maxVertices) {
   const std::string name = file.string();
   std::error_code ec;
   if (std::filesystem::is_directory(file, ec)) throw SceneError(name + ": is a directory, not a mesh file");
+  if (std::filesystem::exists(file, ec) && !std::filesystem::is_regular_file(file, ec))
+    throw SceneError(name + ": is not a regular file (a device or a pipe would never end)");
   std::ifstream in(file);
   if (!in) throw SceneError(name + ": cannot open the mesh file");
+  return parseObj(in, name, maxVertices);
+}
+
+ObjMesh parseObj(std::istream& in, const std::string& name, size_t maxVertices) {
   ObjMesh mesh;
   std::string line;
   for (int lineNo = 1; std::getline(in, line); ++lineNo) {

@@ -4,6 +4,8 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <istream>
+#include <string>
 #include <vector>
 
 #include "crease/types.hpp"
@@ -18,5 +20,7 @@ struct ObjMesh {
 // Throws SceneError naming the file and line on malformed input (not a triangle mesh,
 // no faces, an index out of range, a non-finite coordinate, more than maxVertices).
 ObjMesh loadObj(const std::filesystem::path& file, size_t maxVertices);
+// The same from a stream; `name` is what the messages call it.
+ObjMesh parseObj(std::istream& in, const std::string& name, size_t maxVertices);
 
 }  // namespace crease

@@ -28,11 +28,12 @@ struct Field {
 
   const Json& object(std::initializer_list<const char*> allowed) const {
     if (!value.is_object()) fail("must be an object");
-    for (const auto& [key, v] : value.items()) {
+    for (const auto& item : value.items()) {
+      const std::string& key = item.key();  // (clang 14 cannot capture a structured binding)
       if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
         std::string list;
         for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
-        Field{v, child(key), file}.fail("unknown field (known here: " + list + ")");
+        Field{item.value(), child(key), file}.fail("unknown field (known here: " + list + ")");
       }
     }
     return value;

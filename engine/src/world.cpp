@@ -270,10 +270,18 @@ Status World::setSolver(const SolverSettings& s) {
 Status World::setThreads(int threads) {
   if (threads < 0) return invalid("threads must be at least 1 (or 0 for every hardware thread)");
   const int n = threads == 0 ? int(std::max(1u, std::thread::hardware_concurrency())) : threads;
-  state_->threads = n;
-  state_->ownArena = n > 1 ? std::make_unique<tbb::task_arena>(n) : nullptr;
-  state_->arena = state_->ownArena.get();
-  state_->hostFor = {};
+  WorldState& w = *state_;
+  w.threads = n;
+  w.ownArena = nullptr;
+  w.ownPool = nullptr;
+  w.hostFor = {};
+#ifdef CREASE_STD_THREADS
+  w.ownPool = n > 1 ? std::make_unique<ThreadPool>(n) : nullptr;
+  if (w.ownPool) w.hostFor = w.ownPool->parallelFor();
+#else
+  w.ownArena = n > 1 ? std::make_unique<tbb::task_arena>(n) : nullptr;
+#endif
+  w.arena = w.ownArena.get();
   return Status::success();
 }
 
@@ -282,6 +290,7 @@ Status World::setParallelFor(const ParallelFor& parallelFor, int workers) {
   if (workers < 1) return invalid("the parallel-for's workers must be at least 1");
   state_->threads = workers;
   state_->ownArena = nullptr;
+  state_->ownPool = nullptr;
   state_->arena = nullptr;
   state_->hostFor = parallelFor;
   return Status::success();
@@ -291,6 +300,7 @@ Status setTaskArena(World& world, tbb::task_arena& arena) {
   WorldState& w = world.state();
   w.threads = std::max(1, arena.max_concurrency());
   w.ownArena = nullptr;
+  w.ownPool = nullptr;
   w.arena = &arena;
   w.hostFor = {};
   return Status::success();

@@ -10,6 +10,7 @@
 
 #include "crease/world.hpp"
 #include "ecs/edge_store.hpp"
+#include "engine/src/thread_pool.hpp"
 #include "ecs/particle_store.hpp"
 #include "ecs/stencil_store.hpp"
 #include "ecs/tether_store.hpp"
@@ -117,6 +118,7 @@ class WorldState {
   JacobiAdjacency stretchAdjacency, bendAdjacency;  // jacobi only
   std::vector<Vec3f> jacobiDelta;                   // jacobi only: per-constraint corrections
   std::unique_ptr<tbb::task_arena> ownArena;  // sized by setThreads
+  std::unique_ptr<ThreadPool> ownPool;        // instead, in CREASE_STD_THREADS builds (TSan)
   tbb::task_arena* arena = nullptr;           // ownArena, the host's, or none
   ParallelFor hostFor;                        // the host's job system, when set
 

@@ -100,6 +100,8 @@ TEST_CASE("bad input: a scene over the particle limit is refused before anything
 
 TEST_CASE("bad input: meshes that are not clean triangle meshes", "[unit][input][mesh]") {
   CHECK_THAT(errorOf(R"({"sheet": {"mesh": "missing.obj"}})"), Contains("missing.obj: cannot open"));
+  // A device never ends: refused rather than read forever (found while writing the fuzz targets).
+  CHECK_THAT(errorOf(R"({"sheet": {"mesh": "/dev/zero"}})"), Contains("/dev/zero: is not a regular file"));
   CHECK_THAT(meshScene(std::string(kSquare) + "f 1 2 3 4\n"), Contains("sheet.obj:5") && Contains("must be made of triangles"));
   CHECK_THAT(meshScene(kSquare), Contains("sheet.obj: the mesh has no faces"));
   CHECK_THAT(meshScene(""), Contains("sheet.obj: the mesh has no vertices"));
