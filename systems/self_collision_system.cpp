@@ -132,16 +132,20 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
     }
     lo.array() -= grow, hi.array() += grow;
   };
-  double extent = 0;
-  for (const auto& e : mesh.edges) extent += double((ps.position[e[0]] - ps.position[e[1]]).norm());
-  const float cell = std::max(2.0f * float(extent / double(mesh.edges.size())), 2.0f * thickness);
-  if (!std::isfinite(cell) || !(cell > 0.0f)) return;
   std::vector<uint32_t> candidates;
 
   // Vertex-triangle pairs.
   {
     std::vector<Vec3f> lo(mesh.triangles.size()), hi(mesh.triangles.size());
     for (size_t f = 0; f < lo.size(); ++f) sweptBox(mesh.triangles[f], lo[f], hi[f], thickness);
+    // Cells of twice the mean edge, or of the mean swept box when the sheet moves farther than
+    // that in a substep (a huge time step): a box then still spans a few cells, not thousands.
+    double edgeSum = 0, boxSum = 0;
+    for (const auto& e : mesh.edges) edgeSum += double((ps.position[e[0]] - ps.position[e[1]]).norm());
+    for (size_t f = 0; f < lo.size(); ++f) boxSum += double((hi[f] - lo[f]).maxCoeff());
+    const float cell = std::max({2.0f * float(edgeSum / double(mesh.edges.size())), 2.0f * thickness,
+                                 float(boxSum / double(lo.size()))});
+    if (!std::isfinite(cell) || !(cell > 0.0f)) return;
     const SweptHash hash(std::move(lo), std::move(hi), cell);
     for (uint32_t v = mesh.begin; v < mesh.end; ++v) {
       if (ps.inverseMass(v) == 0.0f) continue;  // a pinned or driven vertex is not pushed
