@@ -114,7 +114,14 @@ Status World::copyVertices(SheetId id, std::span<float> out, size_t stride, size
   return Status::success();
 }
 
-size_t World::snapshotSize() const { return serialize(*state_).size(); }
+size_t World::snapshotSize() const {
+  WorldState& w = *state_;
+  if (w.needsBake) bake(w);  // as serialize does (the size does not depend on the order)
+  size_t n = sizeof(SnapshotHeader) + sizeof(w.time);
+  const auto fixed = [&](const auto& v) { n += v.size() * sizeof(v[0]); };
+  forEachDynamicArray(w, fixed, [&](const auto& v) { n += sizeof(uint64_t), fixed(v); });
+  return n;
+}
 
 Status World::snapshot(std::span<std::byte> out) const {
   const std::vector<std::byte> bytes = serialize(*state_);

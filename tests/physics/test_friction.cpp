@@ -12,17 +12,10 @@ using namespace crease;
 
 namespace {
 
-// Distance (m) a 5 cm sheet travels along the slope in one second.
-double slideDistance(double angleDeg, float mu) {
-  World world;
-  SheetDesc s = test::gridSheet(test::squareGrid(0.05f, 6, {-0.025f, 0.0f, -0.025f}),
-                                kSystemStretch | kSystemBend | kSystemBoxCollision);
-  s.material.friction = 0.0f;  // the box's coefficient decides
-  SheetId id;
-  REQUIRE(world.addSheet(s, &id).ok());
-  BoxDesc b;
-  b.min = {-1, -0.1f, -1}, b.max = {1, 0, 1}, b.friction = mu;
-  REQUIRE(world.addBox(b, nullptr).ok());
+// Tilts gravity by angleDeg (the slope runs along +x), lets the world settle for 10 steps and
+// returns the farthest distance (m) a sheet particle from `first` on travels along the slope
+// in the next second.
+double slideAlongSlope(World& world, SheetId id, double angleDeg, size_t first = 0) {
   const double a = angleDeg * std::numbers::pi / 180;
   REQUIRE(world.setGravity({float(9.81 * std::sin(a)), float(-9.81 * std::cos(a)), 0}).ok());
   SolverSettings solver;
@@ -34,8 +27,22 @@ double slideDistance(double angleDeg, float mu) {
   for (int k = 0; k < 60; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
   world.copyPositions(id, after);
   double moved = 0;
-  for (size_t i = 0; i < after.size(); ++i) moved = std::max(moved, double(after[i].x - before[i].x));
+  for (size_t i = first; i < after.size(); ++i) moved = std::max(moved, double(after[i].x - before[i].x));
   return moved;
+}
+
+// Distance (m) a 5 cm sheet travels along the slope in one second.
+double slideDistance(double angleDeg, float mu) {
+  World world;
+  SheetDesc s = test::gridSheet(test::squareGrid(0.05f, 6, {-0.025f, 0.0f, -0.025f}),
+                                kSystemStretch | kSystemBend | kSystemBoxCollision);
+  s.material.friction = 0.0f;  // the box's coefficient decides
+  SheetId id;
+  REQUIRE(world.addSheet(s, &id).ok());
+  BoxDesc b;
+  b.min = {-1, -0.1f, -1}, b.max = {1, 0, 1}, b.friction = mu;
+  REQUIRE(world.addBox(b, nullptr).ok());
+  return slideAlongSlope(world, id, angleDeg);
 }
 
 }  // namespace
@@ -75,18 +82,7 @@ double layerSlideDistance(double angleDeg, float mu) {
   std::vector<uint32_t> lower(n);
   for (uint32_t k = 0; k < n; ++k) lower[k] = k;
   REQUIRE(world.pin(id, lower).ok());
-  const double a = angleDeg * std::numbers::pi / 180;
-  REQUIRE(world.setGravity({float(9.81 * std::sin(a)), float(-9.81 * std::cos(a)), 0}).ok());
-  SolverSettings solver;
-  solver.iterations = 10;
-  REQUIRE(world.setSolver(solver).ok());
-  std::vector<Vec3> before(2 * n), after(2 * n);
-  for (int k = 0; k < 10; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());  // settle onto the layer below
-  world.copyPositions(id, before);
-  for (int k = 0; k < 60; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
-  world.copyPositions(id, after);
-  double moved = 0;
-  for (uint32_t i = n; i < 2 * n; ++i) moved = std::max(moved, double(after[i].x - before[i].x));
+  const double moved = slideAlongSlope(world, id, angleDeg, n);  // the upper layer's particles
   CHECK(world.selfIntersections(id) == 0);
   return moved;
 }
