@@ -7,7 +7,7 @@ namespace crease {
 
 void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
                   const std::vector<std::array<uint32_t, 2>>& edges,
-                  const std::vector<std::pair<uint32_t, uint32_t>>& sheetRanges, int perParticle, TetherStore& out) {
+                  const std::vector<std::pair<uint32_t, uint32_t>>& sheetRanges, TetherStore& out) {
   // Connected pieces (union-find with path halving; the smaller index becomes the root).
   std::vector<uint32_t> piece(ps.size());
   for (uint32_t i = 0; i < piece.size(); ++i) piece[i] = i;
@@ -20,12 +20,7 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
     if (ra != rb) piece[std::max(ra, rb)] = std::min(ra, rb);
   }
   constexpr size_t kMaxAnchors = 256;
-  constexpr int kMaxPerParticle = 4;
-  perParticle = std::min(perParticle, kMaxPerParticle);
   out.clear();
-  // slots[k] collects the k-th tether of every particle.
-  std::vector<std::vector<std::array<uint32_t, 2>>> slots(perParticle);
-  std::vector<std::vector<float>> lengths(perParticle);
   for (const auto& [begin, end] : sheetRanges) {
     // Each piece's pins, sampled down to kMaxAnchors per piece: (piece, pin) sorted.
     std::vector<std::pair<uint32_t, uint32_t>> pins;
@@ -51,21 +46,14 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
       const auto from = std::lower_bound(anchors.begin(), anchors.end(), std::pair{piece, 0u});
       for (auto a = from; a != anchors.end() && a->first == piece; ++a)
         nearest.push_back({(ps.rest[i] - ps.rest[a->second]).norm(), a->second});
-      const size_t k = std::min(nearest.size(), size_t(perParticle));
+      if (nearest.empty()) continue;
+      const size_t k = std::min(nearest.size(), size_t(2));
       std::partial_sort(nearest.begin(), nearest.begin() + k, nearest.end());
-      for (size_t s = 0; s < k; ++s) {
-        slots[s].push_back({i, nearest[s].second});
-        lengths[s].push_back(nearest[s].first);
-      }
+      const auto& second = nearest[k - 1];  // the first again where the piece has one pin
+      out.particle.push_back(i);
+      out.anchor.push_back({nearest[0].second, second.second});
+      out.length.push_back({nearest[0].first, second.first});
     }
-  }
-  for (int s = 0; s < perParticle; ++s) {
-    for (size_t t = 0; t < slots[s].size(); ++t) {
-      out.particle.push_back(slots[s][t][0]);
-      out.anchor.push_back(slots[s][t][1]);
-      out.length.push_back(lengths[s][t]);
-    }
-    out.slotStart.push_back(uint32_t(out.particle.size()));
   }
 }
 

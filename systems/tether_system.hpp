@@ -7,8 +7,9 @@
 // tied to its nearest pins by the unilateral constraint |p - a| <= L, projected onto the
 // free particle alone (the pin has w = 0). Rest distances are straight lines on the rest
 // sheet: exact for convex flat sheets, conservative (tighter) across holes or notches.
-#include <cmath>
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -17,23 +18,51 @@
 
 namespace crease {
 
+// The point of the two balls |p - a_k| <= L_k nearest to p. Projecting onto one ball after
+// the other converges slowly where the balls barely overlap, which is exactly the top edge of
+// a sheet hung from two corners (its middle is as far from both as it may be): alternating
+// projections there left it sagging 13 mm at 256 x 256. The nearest point is exact: inside
+// both, on one sphere inside the other ball, or on the circle where the spheres meet.
+inline Vec3f nearestInTwoBalls(Vec3f p, Vec3f a0, float l0, Vec3f a1, float l1) {
+  const auto onto = [&](Vec3f a, float l) {
+    const Vec3f d = p - a;
+    const float len2 = d.squaredNorm();
+    return len2 <= l * l ? p : Vec3f(a + d * (l / std::sqrt(len2)));
+  };
+  const Vec3f q0 = onto(a0, l0);
+  if ((q0 - a1).squaredNorm() <= l1 * l1) return q0;
+  const Vec3f q1 = onto(a1, l1);
+  if ((q1 - a0).squaredNorm() <= l0 * l0) return q1;
+  const Vec3f axis = a1 - a0;
+  const float dist = axis.norm();
+  if (!(dist > 0)) return (q0 - a0).squaredNorm() < (q1 - a0).squaredNorm() ? q0 : q1;  // one anchor
+  const Vec3f u = axis / dist;
+  // The circle: centre a0 + t u, radius r, in the plane normal to u (t clamped so the balls,
+  // which always overlap on the rest sheet, give a point even when round-off parts them).
+  const float t = std::clamp((dist * dist + l0 * l0 - l1 * l1) / (2 * dist), -l0, l0);
+  const Vec3f centre = a0 + u * t;
+  const float r = std::sqrt(std::max(l0 * l0 - t * t, 0.0f));
+  const Vec3f off = (p - centre) - u * (p - centre).dot(u);
+  const float offLen = off.norm();
+  return offLen > 0 ? Vec3f(centre + off * (r / offLen)) : centre;
+}
+
 inline void solveTethers(const TetherStore& ts, ParticleStore& ps, size_t begin, size_t end) {
   for (size_t t = begin; t < end; ++t) {
-    if (ps.inverseMass(ts.particle[t]) == 0.0f) continue;  // driven by a handle now
-    const Vec3f anchor = ps.p(ts.anchor[t]);
-    const Vec3f d = ps.p(ts.particle[t]) - anchor;
-    const float len2 = d.squaredNorm(), l = ts.length[t];
-    if (len2 <= l * l) continue;
-    ps.p(ts.particle[t]) = anchor + d * (l / std::sqrt(len2));
+    const uint32_t i = ts.particle[t];
+    if (ps.inverseMass(i) == 0.0f) continue;  // driven by a handle now
+    const auto [a0, a1] = ts.anchor[t];
+    const auto [l0, l1] = ts.length[t];
+    ps.p(i) = nearestInTwoBalls(ps.p(i), ps.p(a0), l0, ps.p(a1), l1);
   }
 }
 
-// Ties every free particle of [begin, end) to its `perParticle` nearest pinned particles
-// of the same range and the same connected piece of the mesh (joined by `edges`; a pin on
+// Ties every free particle of [begin, end) to its two nearest pinned particles of the same
+// range and the same connected piece of the mesh (joined by `edges`; a pin on
 // another piece does not hold it), by rest distance. Pins are subsampled to at most
 // kMaxAnchors candidates so building stays O(n) for pin regions of any size.
 void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
                   const std::vector<std::array<uint32_t, 2>>& edges,
-                  const std::vector<std::pair<uint32_t, uint32_t>>& sheetRanges, int perParticle, TetherStore& out);
+                  const std::vector<std::pair<uint32_t, uint32_t>>& sheetRanges, TetherStore& out);
 
 }  // namespace crease

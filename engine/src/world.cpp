@@ -726,9 +726,8 @@ void bake(WorldState& w) {
   for (const SheetRecord& s : w.sheets)
     if ((s.systems & kSystemStretch) && s.material.stretchCompliance == 0)
       tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount});
-  buildTethers(w.particles, w.pinned, w.edges.particles, tethered, WorldState::kTethersPerParticle, w.tethers);
-  const int slots = int(w.tethers.slotStart.size()) - 1;
-  w.tetherSweep = {w.tethers.slotStart, slots, false};
+  buildTethers(w.particles, w.pinned, w.edges.particles, tethered, w.tethers);
+  w.tetherSweep = {{0, uint32_t(w.tethers.size())}, 1, false};  // one record per particle: one range
   w.useAvx2 = w.solver.vectorize && cpuHasAvx2();
   w.needsBake = false;
 }
@@ -905,6 +904,11 @@ static void substep(WorldState& w, float h) {
 Status World::step(float dt) {
   WorldState& w = *state_;
   if (!std::isfinite(dt) || dt <= 0) return invalid("step dt must be positive and finite (s)");
+  if (w.health.nonFinite) {
+    ++w.health.refusedSteps;
+    return Status::error(StatusCode::kNonFinite, "the world became non-finite at t = " + std::to_string(w.health.time) +
+                                                     " s; restore a snapshot to go on");
+  }
   if (w.needsBake) bake(w);
   const float h = dt / float(w.solver.substeps);
   w.profile = {};
@@ -915,22 +919,28 @@ Status World::step(float dt) {
     w.arena->execute(run);
   else
     run();
+  // A non-finite value stops the world (WorldHealth); the error names the first such particle.
   const ParticleStore& ps = w.particles;
-  for (size_t i = 0; i < ps.size(); ++i)
-    if (!ps.position[i].allFinite()) {
-      for (size_t s = 0; s < w.sheets.size(); ++s) {
-        const SheetRecord& sheet = w.sheets[s];
-        if (i < sheet.particleBegin || i >= sheet.particleBegin + sheet.particleCount) continue;
-        const uint32_t slot = uint32_t(i - sheet.particleBegin);  // named in the caller's numbering
-        const uint32_t local = sheet.originalOf.empty() ? slot : sheet.originalOf[slot];
-        const auto id = std::find(w.sheetIds.dense.begin(), w.sheetIds.dense.end(), uint32_t(s));  // its SheetId.index
-        return Status::error(StatusCode::kNonFinite, "particle " + std::to_string(local) + " of sheet " +
-                                                         std::to_string(id - w.sheetIds.dense.begin()) + " became non-finite");
-      }
-      return Status::error(StatusCode::kNonFinite, "particle " + std::to_string(i) + " became non-finite");
-    }
-  return Status::success();
+  size_t first = ps.size();
+  for (size_t i = ps.size(); i-- > 0;)
+    if (!ps.position[i].allFinite()) first = i, ++w.health.nonFiniteParticles;
+  if (first == ps.size()) return Status::success();
+  w.health.nonFinite = true;
+  w.health.time = w.time;
+  std::string where = "particle " + std::to_string(first);
+  for (size_t s = 0; s < w.sheets.size(); ++s) {
+    const SheetRecord& sheet = w.sheets[s];
+    if (first < sheet.particleBegin || first >= sheet.particleBegin + sheet.particleCount) continue;
+    const uint32_t slot = uint32_t(first - sheet.particleBegin);  // named in the caller's numbering
+    const uint32_t local = sheet.originalOf.empty() ? slot : sheet.originalOf[slot];
+    const auto id = std::find(w.sheetIds.dense.begin(), w.sheetIds.dense.end(), uint32_t(s));  // its SheetId.index
+    where = "particle " + std::to_string(local) + " of sheet " + std::to_string(id - w.sheetIds.dense.begin());
+  }
+  return Status::error(StatusCode::kNonFinite, where + " became non-finite (" +
+                                                   std::to_string(w.health.nonFiniteParticles) + " particles)");
 }
+
+WorldHealth World::health() const { return state_->health; }
 
 double World::time() const { return state_->time; }
 StepProfile World::lastStepProfile() const { return state_->profile; }

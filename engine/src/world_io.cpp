@@ -205,6 +205,7 @@ Status World::restore(std::span<const std::byte> in) {
   w.handles = std::move(c.handles);
   w.contacts.clear();
   w.selfContacts.clear();
+  w.health = {};  // every restored value was checked finite
   return Status::success();
 }
 

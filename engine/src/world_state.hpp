@@ -110,6 +110,7 @@ class WorldState {
   size_t maxParticles = 4'000'000;
   double time = 0.0;
   StepProfile profile;  // of the last step
+  WorldHealth health;
 
   // Set by anything that changes topology or pins; the next step recolours.
   bool needsBake = true;
@@ -130,8 +131,6 @@ class WorldState {
   static constexpr size_t kBandParticles = 4096;
   static constexpr int kMinBands = 4;
   bool banding = true;
-  // Long-range attachments per free particle of an inextensible pinned sheet.
-  static constexpr int kTethersPerParticle = 2;
 };
 
 // Colours the constraint graph, permutes the stores so every colour is one range, and

@@ -131,3 +131,31 @@ TEST_CASE("world: a badly ordered mesh is renumbered for locality and the API ke
   b.copyRestPositions(ib, rest);
   for (uint32_t k = 0; k < n; ++k) CHECK(rest[k].x == scrambled.positions[k].x);
 }
+
+TEST_CASE("world: a non-finite step sets the health flag, later steps are refused, a restore clears it",
+          "[unit][world]") {
+  World world;
+  SheetId id;
+  REQUIRE(world.addSheet(gridSheet(6, {0, 1, 0}, kSystemStretch | kSystemBend), &id).ok());
+  REQUIRE(world.step(1.0f / 60.0f).ok());
+  std::vector<std::byte> good(world.snapshotSize());
+  REQUIRE(world.snapshot(good).ok());
+  const double t = world.time();
+  const Status s = world.step(1e30f);  // a valid time step whose motion overflows float32
+  CHECK(s.code == StatusCode::kNonFinite);
+  CHECK_THAT(s.message, Catch::Matchers::Contains("of sheet 0 became non-finite"));
+  WorldHealth h = world.health();
+  CHECK(h.nonFinite);
+  CHECK(h.nonFiniteParticles == 36);
+  CHECK(h.refusedSteps == 0);
+  const double stoppedAt = world.time();
+  CHECK(world.step(1.0f / 60.0f).code == StatusCode::kNonFinite);  // not silently continued
+  CHECK(world.step(1.0f / 60.0f).code == StatusCode::kNonFinite);
+  CHECK(world.time() == stoppedAt);
+  CHECK(world.health().refusedSteps == 2);
+  REQUIRE(world.restore(good).ok());
+  CHECK(world.time() == t);
+  CHECK_FALSE(world.health().nonFinite);
+  CHECK(world.step(1.0f / 60.0f).ok());
+  CHECK(world.measure(id).finite);
+}

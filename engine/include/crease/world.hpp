@@ -112,6 +112,16 @@ struct StepProfile {
   int64_t plasticEvents = 0;                 // yield events: stencils whose plastic curvature moved, summed over substeps
 };
 
+// Whether the simulation is still sound. A step that leaves a non-finite value sets
+// nonFinite; from then on step() refuses to advance (it returns kNonFinite again and counts
+// the refusal) until restore() brings back a finite state.
+struct WorldHealth {
+  bool nonFinite = false;
+  double time = 0;                     // s, the world's time when it was found
+  uint64_t nonFiniteParticles = 0;     // particles with a non-finite position at that time
+  uint64_t refusedSteps = 0;           // step() calls refused since then
+};
+
 // Debug drawing (see World::debugDraw): lines and points in world space, colours as 0xRRGGBBAA.
 enum DebugDrawFlags : uint32_t {
   kDrawConstraintColours = 1u << 0,  // every stretch constraint, in the colour of its sweep range
@@ -176,8 +186,9 @@ class World {
   Status setHandleTarget(HandleId handle, Vec3 offset, float seconds);
 
   // Advances by dt seconds (substeps of dt / substeps). Returns kNonFinite (naming the
-  // particle) if the state stopped being finite.
+  // particle) if the state stopped being finite, and refuses to step again (see WorldHealth).
   Status step(float dt);
+  WorldHealth health() const;
 
   double time() const;
   StepProfile lastStepProfile() const;
