@@ -30,14 +30,22 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     const Vec3d l = moment - (centre / mass).cross(momentum);
     m.angularMomentum = {float(l.x()), float(l.y()), float(l.z())};
   }
+  double potential = 0;
   for (uint32_t i = begin; i < end; ++i) {
     if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite()) m.finite = false;
     m.maxDrop = std::max(m.maxDrop, double(ps.rest[i].y()) - double(ps.position[i].y()));
     const double speed2 = ps.velocity[i].cast<double>().squaredNorm();
     m.maxSpeed = std::max(m.maxSpeed, std::sqrt(speed2));
-    if (ps.inverseMass(i) > 0) m.kineticEnergy += 0.5 * speed2 / double(ps.inverseMass(i));
+    if (ps.inverseMass(i) > 0) {
+      m.kineticEnergy += 0.5 * speed2 / double(ps.inverseMass(i));
+      potential -= ps.position[i].cast<double>().dot(w.gravity.cast<double>()) / double(ps.inverseMass(i));
+    }
+    for (const BoxState& box : w.boxes) {
+      const Vec3f below = ps.position[i] - box.min, above = box.max - ps.position[i];
+      m.boxPenetration = std::max(m.boxPenetration, double(std::min(below.minCoeff(), above.minCoeff())));
+    }
   }
-  double sumSquares = 0;
+  double sumSquares = 0, stretchEnergy = 0;
   size_t edges = 0;
   for (size_t e = 0; e < w.edges.size(); ++e) {
     const auto [a, b] = w.edges.particles[e];
@@ -46,6 +54,8 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     const double strain = len / double(w.edges.restLength[e]) - 1.0;
     m.maxEdgeStrain = std::max(m.maxEdgeStrain, std::abs(strain));
     sumSquares += strain * strain;
+    if (w.edges.compliant() && w.edges.compliance[e] > 0)
+      stretchEnergy += 0.5 * std::pow(len - double(w.edges.restLength[e]), 2) / double(w.edges.compliance[e]);
     ++edges;
   }
   m.rmsEdgeStrain = edges ? std::sqrt(sumSquares / double(edges)) : 0.0;
@@ -70,6 +80,7 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     // k_b E = |C|^2 / (2 alpha_b) with C = v - F r_p.
     m.bendingEnergy += c.squaredNorm() / (2.0 * double(w.stencils.compliance[s]));
   }
+  m.totalEnergy = m.kineticEnergy + potential + m.bendingEnergy + stretchEnergy;
   return m;
 }
 

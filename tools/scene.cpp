@@ -266,7 +266,7 @@ std::vector<uint32_t> parseSelection(const Field& f, const Scene& scene, const s
 Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t maxParticles) {
   const std::string fileName = file.string();
   const Field root{doc, "", fileName};
-  root.object({"name", "duration", "gravity", "sheet", "pins", "handles", "boxes", "solver", "probe"});
+  root.object({"name", "duration", "gravity", "sheet", "mass_scale", "pins", "handles", "boxes", "solver", "probe"});
   Scene scene;
   scene.file = file;
   scene.name = root.has("name") ? root["name"].string() : file.stem().string();
@@ -334,6 +334,20 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     }
   }
 
+  if (root.has("mass_scale")) {  // selected particles' lumped masses times a factor (factors multiply)
+    const Field list = root["mass_scale"];
+    const size_t n = list.arraySize(0, 4096);
+    for (size_t k = 0; k < n; ++k) {
+      const Field entry = list.at(k);
+      entry.object({"corner", "particles", "region", "first_columns", "factor"});
+      if (!entry.has("factor")) entry.fail("needs a factor");
+      const double factor = entry["factor"].positive();
+      if (factor > 1e6 || factor < 1e-6) entry["factor"].fail("must lie in [1e-6, 1e6]");
+      const std::vector<uint32_t> chosen = parseSelection(entry, scene, rowStart);
+      if (scene.sheet.massScale.empty()) scene.sheet.massScale.assign(scene.sheet.positions.size(), 1.0f);
+      for (uint32_t i : chosen) scene.sheet.massScale[i] *= float(factor);
+    }
+  }
   if (root.has("pins")) {
     const Field pins = root["pins"];
     const size_t n = pins.arraySize(0, 100000);

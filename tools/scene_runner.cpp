@@ -100,6 +100,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   std::vector<double> stepMs, selfMs;
   stepMs.reserve(size_t(scene.steps));
   double maxFold = -1;
+  m.initialTotalEnergy = world.measure(sheet).totalEnergy;
   for (int64_t k = 0; k < scene.steps; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     const Status s = world.step(scene.dt);
@@ -115,6 +116,11 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     // Diagnostics that feed the metrics only: outside the timed region.
     if (scene.foldLine) maxFold = std::max(maxFold, world.foldAngleDeg(sheet, *scene.foldLine));
     m.maxSelfIntersections = std::max(m.maxSelfIntersections, world.selfIntersections(sheet));
+    const SheetMeasures now = world.measure(sheet);
+    m.maxEnergyGain = std::max(m.maxEnergyGain, now.totalEnergy - m.initialTotalEnergy);
+    m.maxKineticEnergy = std::max(m.maxKineticEnergy, now.kineticEnergy);
+    m.peakEdgeStrain = std::max(m.peakEdgeStrain, now.maxEdgeStrain);
+    m.maxBoxPenetration = std::max(m.maxBoxPenetration, now.boxPenetration);
     if (options.writeObj) {
       world.copyPositions(sheet, positions);
       char name[32];
@@ -145,6 +151,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   m.rmsEdgeStrain = end.rmsEdgeStrain;
   m.bendingEnergy = end.bendingEnergy;
   m.kineticEnergy = end.kineticEnergy;
+  m.totalEnergy = end.totalEnergy;
   m.maxSpeed = end.maxSpeed;
   m.maxDrop = std::max(0.0, end.maxDrop);
   m.maxPlasticCurvature = end.maxPlasticCurvature;
@@ -190,6 +197,12 @@ std::string metricsToJson(const Metrics& m) {
   j["rms_edge_strain"] = number(m.rmsEdgeStrain);
   j["bending_energy"] = number(m.bendingEnergy);
   j["kinetic_energy_j"] = number(m.kineticEnergy);
+  j["total_energy_j"] = number(m.totalEnergy);
+  j["initial_total_energy_j"] = number(m.initialTotalEnergy);
+  j["max_energy_gain_j"] = number(m.maxEnergyGain);
+  j["max_kinetic_energy_j"] = number(m.maxKineticEnergy);
+  j["peak_edge_strain"] = number(m.peakEdgeStrain);
+  j["max_box_penetration_m"] = number(m.maxBoxPenetration);
   j["max_speed_m_per_s"] = number(m.maxSpeed);
   j["angular_momentum"] = {m.angularMomentum.x, m.angularMomentum.y, m.angularMomentum.z};
   j["fold_angle_deg"] = m.foldAngleDeg ? number(*m.foldAngleDeg) : nullptr;

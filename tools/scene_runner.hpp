@@ -33,6 +33,10 @@ struct Metrics {
   double maxEdgeStrain = 0, rmsEdgeStrain = 0, bendingEnergy = 0, kineticEnergy = 0, maxSpeed = 0, maxDrop = 0;
   std::optional<double> foldAngleDeg, maxFoldAngleDeg;
   int64_t selfIntersections = 0, maxSelfIntersections = 0;
+  // Over the run (measured after every step, outside the timed region): the stress suite's
+  // checks. Energy gain is against the state before the first step.
+  double totalEnergy = 0, initialTotalEnergy = 0, maxEnergyGain = 0, maxKineticEnergy = 0;
+  double peakEdgeStrain = 0, maxBoxPenetration = 0;
   double maxPlasticCurvature = 0, maxDamage = 0;
   int64_t plasticStencils = 0;
   uint64_t stateHash = 0;

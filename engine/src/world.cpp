@@ -312,6 +312,12 @@ Status World::setMaxParticles(size_t limit) {
   return Status::success();
 }
 
+// A particle's inverse mass from a third of its triangles' rest area (m^2), by slot.
+static float inverseMassOf(const SheetRecord& s, float area, size_t slot) {
+  const double scale = s.massScale.empty() ? 1.0 : double(s.massScale[slot]);
+  return float(1.0 / (double(s.material.density) * area * scale));
+}
+
 Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   WorldState& w = *state_;
   if (Status s = checkMaterial(desc.material); !s.ok()) return s;
@@ -321,6 +327,12 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   if (desc.positions.size() > w.maxParticles - std::min(w.maxParticles, w.particles.size()))
     return invalid("the sheet's " + std::to_string(desc.positions.size()) + " particles exceed the particle limit of " +
                    std::to_string(w.maxParticles));
+  if (!desc.massScale.empty() && desc.massScale.size() != desc.positions.size())
+    return invalid("mass scale has " + std::to_string(desc.massScale.size()) + " factors for " +
+                   std::to_string(desc.positions.size()) + " particles");
+  for (size_t i = 0; i < desc.massScale.size(); ++i)
+    if (!std::isfinite(desc.massScale[i]) || !(desc.massScale[i] > 0))
+      return invalid("mass scale of particle " + std::to_string(i) + " must be positive and finite");
   SheetTopology topo;
   if (Status s = buildSheetTopology(desc.positions, desc.triangles, &topo); !s.ok()) return s;
 
@@ -342,6 +354,10 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     std::vector<float> area(order.size());
     for (uint32_t k = 0; k < order.size(); ++k) remapped[k] = desc.positions[order[k]], area[k] = topo.vertexArea[order[k]];
     topo.vertexArea.swap(area);
+    if (!desc.massScale.empty()) {
+      sheet.massScale.resize(order.size());
+      for (uint32_t k = 0; k < order.size(); ++k) sheet.massScale[k] = desc.massScale[order[k]];
+    }
     restPositions = &remapped;
     for (auto& t : sheet.triangles)
       for (uint32_t& v : t) v = slot[v];
@@ -359,6 +375,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
     });
   }
   const std::vector<Vec3>& positions = *restPositions;
+  if (sheet.originalOf.empty()) sheet.massScale = desc.massScale;
   sheet.material = desc.material;
   sheet.systems = desc.systems;
   const uint32_t base = sheet.particleBegin;
@@ -369,7 +386,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   for (size_t i = 0; i < positions.size(); ++i) {
     const Vec3f x = toF(positions[i]);
     ps.position[base + i] = ps.rest[base + i] = x;
-    ps.predicted[base + i] = Vec4f(x.x(), x.y(), x.z(), float(1.0 / (double(desc.material.density) * topo.vertexArea[i])));
+    ps.predicted[base + i] = Vec4f(x.x(), x.y(), x.z(), inverseMassOf(sheet, topo.vertexArea[i], i));
     ps.velocity[base + i] = Vec3f::Zero();
   }
 
@@ -524,7 +541,7 @@ static std::vector<float> restInverseMasses(const WorldState& w, const SheetReco
     const double area = 0.5 * (b - a).cross(c - a).norm();
     for (uint32_t v : t) vertexArea[v] += float(area / 3.0);
   }
-  for (float& x : vertexArea) x = float(1.0 / (double(s.material.density) * x));
+  for (uint32_t k = 0; k < s.particleCount; ++k) vertexArea[k] = inverseMassOf(s, vertexArea[k], k);
   return vertexArea;
 }
 

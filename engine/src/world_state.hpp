@@ -32,6 +32,7 @@ struct SheetRecord {
   SelfCollisionMesh selfCollision;  // with self-collision only
   std::vector<std::array<uint32_t, 3>> triangles;  // slot indices (the caller's when not renumbered)
   Material material;
+  std::vector<float> massScale;  // per slot, empty when every factor is 1
   uint32_t systems = 0;
   float meanEdgeLength = 0;  // m, of the rest mesh
 };

@@ -149,3 +149,22 @@ TEST_CASE("command line: bad input exits 2 with a message and writes no metrics"
   const auto good = dir.write("good.json", kGood);
   CHECK(test::runCli("validate " + good.string()) == 0);
 }
+
+TEST_CASE("bad input: mass scales name the entry and the particle", "[unit][input]") {
+  const std::string head = R"({"sheet": {"grid": {"size": [0.1, 0.1], "resolution": [5, 5]}}, "mass_scale": )";
+  CHECK(errorOf(head + R"([{"corner": "top-left", "factor": 1000}]})") == "");
+  CHECK_THAT(errorOf(head + R"([{"corner": "top-left", "factor": 0}]})"), Contains("mass_scale[0].factor"));
+  CHECK_THAT(errorOf(head + R"([{"corner": "top-left", "factor": -2}]})"), Contains("mass_scale[0].factor"));
+  CHECK_THAT(errorOf(head + R"([{"corner": "top-left", "factor": 1e9}]})"), Contains("mass_scale[0].factor"));
+  CHECK_THAT(errorOf(head + R"([{"corner": "top-left"}]})"), Contains("mass_scale[0]") && Contains("factor"));
+  CHECK_THAT(errorOf(head + R"([{"particles": [99], "factor": 2}]})"), Contains("mass_scale[0].particles[0]"));
+  // Factors multiply: past float range, the world names the particle.
+  std::string many = "[";
+  for (int k = 0; k < 8; ++k) many += std::string(k ? "," : "") + R"({"corner": "top-left", "factor": 1e6})";
+  CHECK_THAT(errorOf(head + many + "]}"), Contains("mass scale of particle 20"));
+  World world;
+  SheetDesc desc = test::gridSheet(test::squareGrid(0.1f, 3, {0, 0, 0}), kSystemStretch);
+  desc.massScale = {1, 1, 1};
+  SheetId id;
+  CHECK_THAT(world.addSheet(desc, &id).message, Contains("3 factors for 9 particles"));
+}

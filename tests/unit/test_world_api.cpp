@@ -159,3 +159,38 @@ TEST_CASE("world: a non-finite step sets the health flag, later steps are refuse
   CHECK(world.step(1.0f / 60.0f).ok());
   CHECK(world.measure(id).finite);
 }
+
+TEST_CASE("world: a mass scale multiplies a particle's lumped mass, and unpin gives it back", "[unit][world]") {
+  // A free sheet falls as one body: its kinetic energy is M g^2 t^2 / 2, so it scales with M.
+  const auto fallingEnergy = [](const std::vector<float>& scale) {
+    World world;
+    SheetDesc desc = gridSheet(5, {0, 1, 0}, kSystemStretch | kSystemBend);
+    desc.massScale = scale;
+    SheetId id;
+    REQUIRE(world.addSheet(desc, &id).ok());
+    for (int k = 0; k < 3; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
+    return world.measure(id).kineticEnergy;
+  };
+  // Lumped masses of a 5 x 5 regular grid, in units of a sixth of a cell's area: a corner
+  // whose cell diagonal passes through it has 2 sixths; the sheet has 6 per cell, 16 cells.
+  std::vector<float> heavy(25, 1.0f);
+  heavy[0] = 1000.0f;
+  const double plain = fallingEnergy({});
+  CHECK(fallingEnergy(heavy) / plain == Approx((96.0 + 999.0 * 2.0) / 96.0).epsilon(1e-4));
+  CHECK(fallingEnergy(std::vector<float>(25, 1.0f)) == plain);  // factors of 1 change no bit
+
+  World world;
+  SheetDesc desc = gridSheet(5, {0, 1, 0}, kSystemStretch | kSystemBend);
+  desc.massScale = heavy;
+  SheetId id;
+  REQUIRE(world.addSheet(desc, &id).ok());
+  REQUIRE(world.step(1.0f / 60.0f).ok());
+  const float own = world.state().particles.inverseMass(0);  // a grid keeps its order: slot 0
+  const uint32_t corner = 0;
+  REQUIRE(world.pin(id, std::span<const uint32_t>(&corner, 1)).ok());
+  REQUIRE(world.step(1.0f / 60.0f).ok());
+  CHECK(world.state().particles.inverseMass(0) == 0.0f);
+  REQUIRE(world.unpin(id, std::span<const uint32_t>(&corner, 1)).ok());
+  CHECK(world.state().particles.inverseMass(0) == own);
+  CHECK(world.state().particles.inverseMass(1) > 400 * own);
+}

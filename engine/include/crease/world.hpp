@@ -58,6 +58,9 @@ struct SheetDesc {
   std::vector<std::array<uint32_t, 3>> triangles;  // consistently oriented
   Material material;
   uint32_t systems = kSystemStretch | kSystemBend;
+  // Empty, or one factor per particle (finite, > 0): its lumped mass (density times a third
+  // of its triangles' area) times the factor.
+  std::vector<float> massScale;
 };
 
 struct Keyframe {
@@ -93,6 +96,10 @@ struct SheetMeasures {
   double rmsEdgeStrain = 0;    // root mean square of L'/L - 1: the stretch constraints' residual
   double bendingEnergy = 0;    // J
   double kineticEnergy = 0;    // J
+  // J: kinetic + gravitational (-m g . x, zero at the origin) + bending + the stretch energy
+  // of compliant edges; particles without mass (pinned, driven) carry none.
+  double totalEnergy = 0;
+  double boxPenetration = 0;   // m, the deepest any particle is inside a box (0: none inside)
   double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
   double maxSpeed = 0;         // m/s
   Vec3 angularMomentum;        // about the sheet's centre of mass (free particles), kg m^2/s
