@@ -30,7 +30,6 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     const Vec3d l = moment - (centre / mass).cross(momentum);
     m.angularMomentum = {float(l.x()), float(l.y()), float(l.z())};
   }
-  double potential = 0;
   for (uint32_t i = begin; i < end; ++i) {
     if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite()) m.finite = false;
     m.maxDrop = std::max(m.maxDrop, double(ps.rest[i].y()) - double(ps.position[i].y()));
@@ -38,7 +37,7 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     m.maxSpeed = std::max(m.maxSpeed, std::sqrt(speed2));
     if (ps.inverseMass(i) > 0) {
       m.kineticEnergy += 0.5 * speed2 / double(ps.inverseMass(i));
-      potential -= ps.position[i].cast<double>().dot(w.gravity.cast<double>()) / double(ps.inverseMass(i));
+      m.potentialEnergy -= ps.position[i].cast<double>().dot(w.gravity.cast<double>()) / double(ps.inverseMass(i));
     }
     for (const BoxState& box : w.boxes) {
       const Vec3f below = ps.position[i] - box.min, above = box.max - ps.position[i];
@@ -80,7 +79,7 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     // k_b E = |C|^2 / (2 alpha_b) with C = v - F r_p.
     m.bendingEnergy += c.squaredNorm() / (2.0 * double(w.stencils.compliance[s]));
   }
-  m.totalEnergy = m.kineticEnergy + potential + m.bendingEnergy + stretchEnergy;
+  m.totalEnergy = m.kineticEnergy + m.potentialEnergy + m.bendingEnergy + stretchEnergy;
   return m;
 }
 

@@ -100,7 +100,8 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   std::vector<double> stepMs, selfMs;
   stepMs.reserve(size_t(scene.steps));
   double maxFold = -1;
-  m.initialTotalEnergy = world.measure(sheet).totalEnergy;
+  const SheetMeasures start = world.measure(sheet);
+  m.initialTotalEnergy = start.totalEnergy;
   for (int64_t k = 0; k < scene.steps; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     const Status s = world.step(scene.dt);
@@ -117,7 +118,8 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     if (scene.foldLine) maxFold = std::max(maxFold, world.foldAngleDeg(sheet, *scene.foldLine));
     m.maxSelfIntersections = std::max(m.maxSelfIntersections, world.selfIntersections(sheet));
     const SheetMeasures now = world.measure(sheet);
-    m.maxEnergyGain = std::max(m.maxEnergyGain, now.totalEnergy - m.initialTotalEnergy);
+    m.maxMechanicalEnergyGain = std::max(m.maxMechanicalEnergyGain, now.kineticEnergy + now.potentialEnergy -
+                                                                      start.kineticEnergy - start.potentialEnergy);
     m.maxKineticEnergy = std::max(m.maxKineticEnergy, now.kineticEnergy);
     m.peakEdgeStrain = std::max(m.peakEdgeStrain, now.maxEdgeStrain);
     m.maxBoxPenetration = std::max(m.maxBoxPenetration, now.boxPenetration);
@@ -199,7 +201,7 @@ std::string metricsToJson(const Metrics& m) {
   j["kinetic_energy_j"] = number(m.kineticEnergy);
   j["total_energy_j"] = number(m.totalEnergy);
   j["initial_total_energy_j"] = number(m.initialTotalEnergy);
-  j["max_energy_gain_j"] = number(m.maxEnergyGain);
+  j["max_mechanical_energy_gain_j"] = number(m.maxMechanicalEnergyGain);
   j["max_kinetic_energy_j"] = number(m.maxKineticEnergy);
   j["peak_edge_strain"] = number(m.peakEdgeStrain);
   j["max_box_penetration_m"] = number(m.maxBoxPenetration);

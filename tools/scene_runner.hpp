@@ -34,8 +34,10 @@ struct Metrics {
   std::optional<double> foldAngleDeg, maxFoldAngleDeg;
   int64_t selfIntersections = 0, maxSelfIntersections = 0;
   // Over the run (measured after every step, outside the timed region): the stress suite's
-  // checks. Energy gain is against the state before the first step.
-  double totalEnergy = 0, initialTotalEnergy = 0, maxEnergyGain = 0, maxKineticEnergy = 0;
+  // checks. The gain is of kinetic plus gravitational energy over its value before the first
+  // step: elastic energy is left out, because an unconverged solve leaves stiff hinges bent
+  // more than their true stiffness allows, and their measured energy is not what it stored.
+  double totalEnergy = 0, initialTotalEnergy = 0, maxMechanicalEnergyGain = 0, maxKineticEnergy = 0;
   double peakEdgeStrain = 0, maxBoxPenetration = 0;
   double maxPlasticCurvature = 0, maxDamage = 0;
   int64_t plasticStencils = 0;

@@ -894,6 +894,18 @@ static void substep(WorldState& w, float h) {
     if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
     if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
   }
+  // Contacts come from the predicted positions, so the solve can still drag a particle that
+  // had none into a box (the stress suite's swing: 0.56 mm deep). One last pass finds those
+  // and pushes them out along the face they crossed, without friction.
+  if (prof.boxCollisionPasses > 0) {
+    w.contacts.clear();
+    for (const SheetRecord& s : w.sheets)
+      if (s.systems & kSystemBoxCollision)
+        findBoxContacts(ps, s.particleBegin, s.particleBegin + s.particleCount, w.boxes, 0.0f,
+                        0.5f * s.material.thickness, 0.0f, w.contacts);
+    for (BoxContact& c : w.contacts) c.friction = 0.0f;
+    solveBoxContacts(ps, w.contacts, w.boxes);
+  }
 
   prof.solveMs += lap(clock);
 

@@ -96,8 +96,9 @@ struct SheetMeasures {
   double rmsEdgeStrain = 0;    // root mean square of L'/L - 1: the stretch constraints' residual
   double bendingEnergy = 0;    // J
   double kineticEnergy = 0;    // J
-  // J: kinetic + gravitational (-m g . x, zero at the origin) + bending + the stretch energy
-  // of compliant edges; particles without mass (pinned, driven) carry none.
+  double potentialEnergy = 0;  // J, gravitational: -m g . x (zero at the origin)
+  // J: kinetic + potential + bending + the stretch energy of compliant edges; particles
+  // without mass (pinned, driven) carry none.
   double totalEnergy = 0;
   double boxPenetration = 0;   // m, the deepest any particle is inside a box (0: none inside)
   double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
