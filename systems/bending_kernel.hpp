@@ -10,12 +10,15 @@
 //   Constraint C(x) = v(x) - r, compliance alpha = (A0 + A1) / B  (k_b = B / 3)
 //   XPBD: dlambda = -(C + alpha~ lambda) / (sum_i w_i K_i^2 + alpha~),  x_i += w_i K_i dlambda
 // All functions are pure: they see positions and weights, never storage.
+#include <algorithm>
 #include <array>
 #include <cmath>
 
 #include "ecs/vec.hpp"
 
 namespace crease {
+
+inline constexpr double kMinStencilAngleDeg = 1;
 
 template <class T>
 struct BendingRest {
@@ -38,6 +41,14 @@ inline BendingRest<T> bendingRest(const Vec3T<T>& x0, const Vec3T<T>& x1, const 
   const T c03 = cotangent<T>(-e0, e3), c04 = cotangent<T>(-e0, e4);
   BendingRest<T> r;
   r.K = {c03 + c04, c01 + c02, -c01 - c03, -c02 - c04};
+  // Sliver guard: an angle near 0 sends its cotangent, and the hinge's stiffness with it,
+  // towards infinity. K is scaled down so no cotangent exceeds cot(kMinStencilAngle): its
+  // direction, which is what makes v vanish on the flat rest stencil, is kept, and the
+  // hinge bends softer than the model says (by the square of the factor).
+  const T largest = std::max(std::max(std::abs(c01), std::abs(c02)), std::max(std::abs(c03), std::abs(c04)));
+  const T limit = T(1) / std::tan(T(kMinStencilAngleDeg) * T(3.14159265358979323846) / T(180));
+  if (largest > limit)
+    for (T& k : r.K) k *= limit / largest;
   r.areaSum = T(0.5) * (e0.cross(e1).norm() + e0.cross(e2).norm());
   r.hingeLength = e0.norm();
   return r;

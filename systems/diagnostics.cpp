@@ -38,10 +38,10 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     if (ps.inverseMass(i) > 0) {
       m.kineticEnergy += 0.5 * speed2 / double(ps.inverseMass(i));
       m.potentialEnergy -= ps.position[i].cast<double>().dot(w.gravity.cast<double>()) / double(ps.inverseMass(i));
-    }
-    for (const BoxState& box : w.boxes) {
-      const Vec3f below = ps.position[i] - box.min, above = box.max - ps.position[i];
-      m.boxPenetration = std::max(m.boxPenetration, double(std::min(below.minCoeff(), above.minCoeff())));
+      for (const BoxState& box : w.boxes) {
+        const Vec3f below = ps.position[i] - box.min, above = box.max - ps.position[i];
+        m.boxPenetration = std::max(m.boxPenetration, double(std::min(below.minCoeff(), above.minCoeff())));
+      }
     }
   }
   double sumSquares = 0, stretchEnergy = 0;

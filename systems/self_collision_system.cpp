@@ -120,7 +120,7 @@ SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>
   return m;
 }
 
-void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction,
+void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction, float h,
                       std::vector<SelfContact>& contacts) {
   if (mesh.triangles.empty()) return;
   auto moved = [&](uint32_t i) { return (Vec3f(ps.p(i)) - ps.position[i]).norm(); };
@@ -168,7 +168,11 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         // A vertex on the surface takes the triangle's normal, on the side it comes from.
         const float side = n.dot(gap) != 0.0f ? (n.dot(gap) > 0 ? 1.0f : -1.0f) : (n.dot(Vec3f(ps.p(v)) - x) <= 0 ? 1.0f : -1.0f);
         const Vec3f direction = distance > 1e-3f * thickness ? Vec3f(gap / distance) : Vec3f(side * n.normalized());
-        contacts.push_back({{v, t[0], t[1], t[2]}, {1.0f, -w[0], -w[1], -w[2]}, direction, thickness, friction});
+        // A pair that starts closer than t_c separates at kMaxSeparationSpeed at most: all at
+        // once it would leave at (t_c - d) / h, energy the scene never had (a bending-only
+        // sheet squeezed in its plane reached 9 m/s in the random scenes).
+        const float target = std::min(thickness, distance + kMaxSeparationSpeed * h);
+        contacts.push_back({{v, t[0], t[1], t[2]}, {1.0f, -w[0], -w[1], -w[2]}, direction, target, friction});
       }
     }
   }

@@ -27,7 +27,7 @@ struct SelfContact {
   std::array<uint32_t, 4> particles;
   std::array<float, 4> weights;  // sum to zero
   Vec3f normal;                  // unit, from the second closest point to the first
-  float thickness;               // t_c, m
+  float thickness;               // the gap it keeps, m: t_c, or less while a close pair separates
   float friction;                // Coulomb coefficient between the layers
   float normalShift = 0;         // relative normal correction so far this substep, m
   Vec3f frictionShift = Vec3f::Zero();  // relative tangential correction by friction so far, m
@@ -44,8 +44,11 @@ struct SelfCollisionMesh {
 SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>> localTriangles, uint32_t begin,
                                          uint32_t count);
 
-// Appends the vertex-triangle contacts of one sheet.
-void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction,
+// Layers that start a substep closer than t_c separate at no more than this (m/s).
+inline constexpr float kMaxSeparationSpeed = 0.05f;
+
+// Appends the vertex-triangle contacts of one sheet for a substep of h seconds.
+void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction, float h,
                       std::vector<SelfContact>& contacts);
 
 // One Gauss-Seidel pass: push the vertex out of the triangle's slab, then Coulomb friction

@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "ecs/particle_store.hpp"
@@ -57,12 +58,24 @@ inline void solveTethers(const TetherStore& ts, ParticleStore& ps, size_t begin,
   }
 }
 
-// Ties every free particle of [begin, end) to its two nearest pinned particles of the same
-// range and the same connected piece of the mesh (joined by `edges`; a pin on
-// another piece does not hold it), by rest distance. Pins are subsampled to at most
-// kMaxAnchors candidates so building stays O(n) for pin regions of any size.
-void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned,
-                  const std::vector<std::array<uint32_t, 2>>& edges,
-                  const std::vector<std::pair<uint32_t, uint32_t>>& sheetRanges, TetherStore& out);
+// A sheet to tether: its particles [begin, end) and its triangles (indices from begin).
+struct TetherSheet {
+  uint32_t begin = 0, end = 0;
+  std::span<const std::array<uint32_t, 3>> triangles;
+};
+
+// Ties every free particle of each sheet to its two nearest pinned particles of the same
+// connected piece (a pin on another piece does not hold it). The rest distance must never be
+// shorter than the distance along the sheet, or the tether would stretch the sheet itself:
+// - a flat rest sheet whose outline is convex (one boundary loop, every boundary vertex on
+//   the inner side of every boundary edge) takes straight lines, the exact distance; its pins
+//   are subsampled to at most kMaxAnchors candidates so building stays O(n);
+// - any other sheet (holes, notches, curved or several pieces) takes shortest paths over its
+//   edges and across each hinge (the straight line between the two wings in the unfolded
+//   pair of triangles), found by a Dijkstra search from every pin at once that keeps the two
+//   nearest pins per particle. A path on the sheet is never shorter than the geodesic, and the
+//   hinge shortcuts keep it within a few percent of it.
+void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, std::span<const TetherSheet> sheets,
+                  TetherStore& out);
 
 }  // namespace crease

@@ -68,8 +68,8 @@ std::vector<StressRow> loadStressSuite(const std::filesystem::path& file) {
     if (!r.is_object()) fail(k, "must be an object");
     for (const auto& item : r.items())
       if (item.key() != "name" && item.key() != "scene" && item.key() != "set" && item.key() != "max_edge_strain" &&
-          item.key() != "peak_edge_strain")
-        fail(k, item.key() + ": unknown field (known here: name, scene, set, max_edge_strain, peak_edge_strain)");
+          item.key() != "peak_edge_strain" && item.key() != "known_failure")
+        fail(k, item.key() + ": unknown field (known here: name, scene, set, max_edge_strain, peak_edge_strain, known_failure)");
     if (!r.contains("name") || !r["name"].is_string() || !r.contains("scene") || !r["scene"].is_string())
       fail(k, "needs a name and a scene (strings)");
     StressRow row;
@@ -81,6 +81,11 @@ std::vector<StressRow> loadStressSuite(const std::filesystem::path& file) {
         if (!s.is_string()) fail(k, "set: must be an array of key.path=value strings");
         row.overrides.push_back(s);
       }
+    }
+    if (r.contains("known_failure")) {
+      if (!r["known_failure"].is_string() || r["known_failure"].get<std::string>().empty())
+        fail(k, "known_failure: must be a non-empty string (why the default method fails)");
+      row.knownFailure = r["known_failure"];
     }
     for (const auto& [key, limit] : {std::pair{"max_edge_strain", &row.limits.maxEdgeStrain},
                                      std::pair{"peak_edge_strain", &row.limits.peakEdgeStrain}}) {
@@ -101,7 +106,8 @@ std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, co
   }
   const float thickness = scene.sheet.material.thickness;
   if (m.maxBoxPenetration > thickness) out.push_back("inside a box by " + number(m.maxBoxPenetration * 1e3) + " mm");
-  if ((scene.sheet.systems & kSystemSelfCollision) && m.maxSelfIntersections > 0)
+  const bool survival = std::isinf(limits.maxEdgeStrain);
+  if (!survival && (scene.sheet.systems & kSystemSelfCollision) && m.maxSelfIntersections > 0)
     out.push_back(std::to_string(m.maxSelfIntersections) + " intersecting triangle pairs");
 
   // Energy scales: the sheet's mass M (lumped, with its mass scale), gravity g, rest diagonal L.
@@ -124,25 +130,40 @@ std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, co
                                     double(hi.z - lo.z) * (hi.z - lo.z));
   const Vec3 gv = scene.gravity;
   const double g = std::sqrt(double(gv.x) * gv.x + double(gv.y) * gv.y + double(gv.z) * gv.z);
-  double drive = 0;
-  for (const SceneHandle& h : scene.handles) drive = std::max(drive, fastestKey(h.keys));
-  for (const BoxDesc& b : scene.boxes) drive = std::max(drive, fastestKey(b.keys));
-  const bool driven = !scene.handles.empty() || drive > 0;
-  if (!driven) {
-    const double allowed = 0.01 * mass * g * diagonal;
-    if (m.maxMechanicalEnergyGain > allowed)
-      out.push_back("energy +" + number(m.maxMechanicalEnergyGain) + " J (allowed " + number(allowed) + ")");
-  } else {
-    const double v = 2 * drive + std::sqrt(2 * g * diagonal);
-    const double allowed = 0.5 * mass * v * v;
-    if (m.maxKineticEnergy > allowed)
-      out.push_back("kinetic energy " + number(m.maxKineticEnergy) + " J (allowed " + number(allowed) + ")");
-  }
+  // What drivers may put in: a handle or box moving at v gives what it hits at most 2 v (an
+  // elastic bounce), and lifting the sheet by the farthest key offset D costs M g D.
+  double drive = 0, reach = 0;
+  const auto farthest = [](const std::vector<Keyframe>& keys) {
+    double d = 0;
+    for (const Keyframe& k : keys)
+      d = std::max(d, std::sqrt(double(k.offset.x) * k.offset.x + double(k.offset.y) * k.offset.y +
+                                double(k.offset.z) * k.offset.z));
+    return d;
+  };
+  for (const SceneHandle& h : scene.handles) drive = std::max(drive, fastestKey(h.keys)), reach = std::max(reach, farthest(h.keys));
+  for (const BoxDesc& b : scene.boxes) drive = std::max(drive, fastestKey(b.keys)), reach = std::max(reach, farthest(b.keys));
+  const double allowed = 0.01 * mass * g * diagonal + 0.5 * mass * (2 * drive) * (2 * drive) + mass * g * reach;
+  if (m.maxMechanicalEnergyGain > allowed)
+    out.push_back("energy +" + number(m.maxMechanicalEnergyGain) + " J (allowed " + number(allowed) + ")");
   if (m.maxEdgeStrain > limits.maxEdgeStrain)
     out.push_back("end strain " + number(m.maxEdgeStrain) + " (> " + number(limits.maxEdgeStrain) + ")");
   if (m.peakEdgeStrain > limits.peakEdgeStrain)
     out.push_back("peak strain " + number(m.peakEdgeStrain) + " (> " + number(limits.peakEdgeStrain) + ")");
   return out;
+}
+
+StressOutcome runStress(const Scene& scene, const StressLimits& limits, const RunOptions& options) {
+  StressOutcome out;
+  out.metrics = runScene(scene, options);
+  out.failures = stressFailures(scene, out.metrics, limits);
+  out.survival = stressFailures(scene, out.metrics, kSurvivalLimits);
+  return out;
+}
+
+StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
+                        const StressLimits& limits, const RunOptions& options) {
+  if (!method.empty()) overrides.push_back("solver.method=" + method);
+  return runStress(loadScene(scene, overrides), limits, options);
 }
 
 std::string randomSceneJson(uint64_t seed) {
@@ -187,24 +208,46 @@ std::string randomSceneJson(uint64_t seed) {
     if (r.chance(0.5)) handle["release"] = t + r.uniform(0.0, 0.3);
     s["handles"] = Json::array({handle});
   }
+  // Boxes start clear of the sheet and never overlap one another, at the start or at the
+  // end of their keys: a particle in the overlap of two boxes has no face of either to go
+  // to, and a sheet that starts inside a box is pushed out with energy the scene never had.
+  using Aabb = std::array<double, 6>;  // min x, y, z, max x, y, z
+  const auto overlap = [](const Aabb& a, const Aabb& b) {
+    return a[0] < b[3] && b[0] < a[3] && a[1] < b[4] && b[1] < a[4] && a[2] < b[5] && b[2] < a[5];
+  };
+  const Vec3 o = {float(sheet["grid"]["origin"][0]), float(y), float(sheet["grid"]["origin"][2])};
+  const Aabb sheetBox = {o.x - 0.01, y - 0.01, o.z - 0.01, o.x + sx + 0.01, y + 0.01, o.z + sz + 0.01};
+  std::vector<Aabb> taken;
   Json boxList = Json::array();
   for (int k = 0; k < boxes; ++k) {
-    Json box;
-    if (k == 0 && r.chance(0.6)) {  // a floor
-      const double top = y - r.uniform(0.02, 0.5);
-      box = {{"min", {-1, top - 0.1, -1}}, {"max", {1, top, 1}}};
-    } else {
-      const double cx = r.uniform(-0.1, 0.3), cy = y - r.uniform(-0.05, 0.3), cz = r.uniform(-0.1, 0.3);
-      const double hx = r.uniform(0.005, 0.1), hy = r.uniform(0.005, 0.1), hz = r.uniform(0.005, 0.1);
-      box = {{"min", {cx - hx, cy - hy, cz - hz}}, {"max", {cx + hx, cy + hy, cz + hz}}};
-      if (r.chance(0.5)) {
-        const double t0 = r.uniform(0.0, 0.3), span = r.logUniform(0.005, 0.5);
-        box["keys"] = {{{"t", t0}, {"offset", {0, 0, 0}}},
-                       {{"t", t0 + span}, {"offset", {r.uniform(-0.25, 0.25), r.uniform(-0.25, 0.25), r.uniform(-0.25, 0.25)}}}};
+    for (int attempt = 0; attempt < 20; ++attempt) {
+      Aabb start, end;
+      Json box;
+      if (k == 0 && r.chance(0.6)) {  // a floor
+        const double top = y - r.uniform(0.02, 0.5);
+        start = end = {-1, top - 0.1, -1, 1, top, 1};
+      } else {
+        const double cx = r.uniform(-0.1, 0.3), cy = y - r.uniform(-0.05, 0.3), cz = r.uniform(-0.1, 0.3);
+        const double hx = r.uniform(0.005, 0.1), hy = r.uniform(0.005, 0.1), hz = r.uniform(0.005, 0.1);
+        start = end = {cx - hx, cy - hy, cz - hz, cx + hx, cy + hy, cz + hz};
+        if (r.chance(0.5)) {
+          const double t0 = r.uniform(0.0, 0.3), span = r.logUniform(0.005, 0.5);
+          const double d[3] = {r.uniform(-0.25, 0.25), r.uniform(-0.25, 0.25), r.uniform(-0.25, 0.25)};
+          box["keys"] = {{{"t", t0}, {"offset", {0, 0, 0}}}, {{"t", t0 + span}, {"offset", {d[0], d[1], d[2]}}}};
+          for (int a = 0; a < 3; ++a) end[a] += d[a], end[a + 3] += d[a];
+        }
       }
+      if (overlap(start, sheetBox) ||
+          std::any_of(taken.begin(), taken.end(), [&](const Aabb& t) { return overlap(start, t) || overlap(end, t); }))
+        continue;
+      taken.push_back(start);
+      if (end != start) taken.push_back(end);
+      box["min"] = {start[0], start[1], start[2]};
+      box["max"] = {start[3], start[4], start[5]};
+      box["friction"] = r.uniform(0.0, 1.0);
+      boxList.push_back(box);
+      break;
     }
-    box["friction"] = r.uniform(0.0, 1.0);
-    boxList.push_back(box);
   }
   s["boxes"] = boxList;
   const double steps[] = {1.0 / 240, 1.0 / 120, 1.0 / 60, 1.0 / 30, 1.0 / 10};

@@ -2,6 +2,7 @@
 // The stress suite: scenes where position-based methods are known to fail, the checks every
 // run must pass, and a seeded generator of random scenes. Shared by `crease_stress` (which
 // writes the README's table) and tests/stress.
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -19,26 +20,45 @@ struct StressLimits {
   double peakEdgeStrain = 1.0;
 };
 
+// Surviving is less than passing: finite, never inside a box, and no energy gained (strain
+// and self-intersections are not judged). Every run must survive.
+constexpr StressLimits kSurvivalLimits{INFINITY, INFINITY};
+
 // A row of tools/scenes/stress/suite.json: a scene file, overrides and its limits.
 struct StressRow {
   std::string name;
   std::filesystem::path scene;
   std::vector<std::string> overrides;
   StressLimits limits;
+  // Why the default method does not pass this row yet (empty: it passes); such a row must
+  // still survive, and the table shows how it fails.
+  std::string knownFailure;
 };
 
 // Reads the suite; throws SceneError naming the file and the field.
 std::vector<StressRow> loadStressSuite(const std::filesystem::path& file);
 
-// Why a run fails the checks (empty: it passed):
+// Why a run fails the checks (empty: it passed); with kSurvivalLimits, why it did not survive
+// (self-intersections are then not counted):
 // - the state stayed finite;
 // - no particle ended a step deeper inside a box than the sheet's thickness;
 // - with self-collision on, no two triangles ever intersected;
-// - energy: a scene without handles or moving boxes never gained kinetic plus gravitational
-//   energy beyond 1% of M g L (sheet mass, gravity, rest diagonal); a driven scene's kinetic energy
-//   stayed under M (2 v + sqrt(2 g L))^2 / 2, v the fastest key of any handle or box;
+// - energy: kinetic plus gravitational energy never rose above its start by more than 1% of
+//   M g L (sheet mass, gravity, rest diagonal) plus what drivers may put in: M (2 v)^2 / 2
+//   (v the fastest key of a handle or box: a bounce off it) and M g D (D its farthest offset);
 // - the edge strains stayed within the limits.
 std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, const StressLimits& limits);
+
+struct StressOutcome {
+  Metrics metrics;
+  std::vector<std::string> failures;  // against the row's limits
+  std::vector<std::string> survival;  // against kSurvivalLimits
+};
+
+// Runs a scene (with `method` as its solver method unless empty) and checks it.
+StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
+                        const StressLimits& limits, const RunOptions& options);
+StressOutcome runStress(const Scene& scene, const StressLimits& limits, const RunOptions& options);
 
 // A random scene (sheet, material, pins, boxes, handles, solver) within the valid ranges,
 // the same for the same seed on every machine, as scene JSON.

@@ -1,12 +1,23 @@
 // crease_stress: runs the stress suite (tools/scenes/stress/suite.json) with each solver
-// method and prints the README's table, or runs seeded random scenes. Exit 0 when the
-// default method passes every row (and every random scene), 1 otherwise, 2 on bad input.
+// method and prints the README's table, or runs seeded random scenes. Exit 0 when the first
+// method passes every row (a row with a known failure must survive, and must not pass: then
+// its note is stale) and every random scene survives; 1 otherwise; 2 on bad input.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 
 #include "tools/stress.hpp"
+
+namespace {
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : "; ") + x;
+  return s;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Crease stress suite: scenes where position-based methods fail"};
@@ -26,20 +37,19 @@ int main(int argc, char** argv) {
   crease::RunOptions options;
   options.threads = threads;
   try {
-    bool allPass = true;
+    bool ok = true;
     if (randomCount > 0) {
       for (uint64_t s = seed; s < seed + uint64_t(randomCount); ++s) {
         const std::string text = crease::randomSceneJson(s);
-        const crease::Scene scene = crease::parseScene(text, "random_" + std::to_string(s) + ".json");
-        const auto failures = crease::stressFailures(scene, crease::runScene(scene, options), {0.5, 10.0});
-        if (failures.empty()) continue;
-        allPass = false;
-        std::cout << "random scene, seed " << s << " (replay: crease_stress --random 1 --seed " << s << "):";
-        for (const auto& f : failures) std::cout << " " << f << ";";
-        std::cout << "\n" << text;
+        const auto outcome = crease::runStress(crease::parseScene(text, "random_" + std::to_string(s) + ".json"),
+                                               crease::kSurvivalLimits, options);
+        if (outcome.survival.empty()) continue;
+        ok = false;
+        std::cout << "random scene, seed " << s << " (replay: crease_stress --random 1 --seed " << s
+                  << "): " << joined(outcome.survival) << "\n" << text;
       }
-      std::cout << randomCount << " random scenes from seed " << seed << (allPass ? ": all pass\n" : ": some failed\n");
-      return allPass ? 0 : 1;
+      std::cout << randomCount << " random scenes from seed " << seed << (ok ? ": all survive\n" : ": some failed\n");
+      return ok ? 0 : 1;
     }
     const auto rows = crease::loadStressSuite(suite);
     std::string md = "| scene |";
@@ -50,23 +60,28 @@ int main(int argc, char** argv) {
     for (const auto& row : rows) {
       md += "| " + row.name + " |";
       for (size_t k = 0; k < methods.size(); ++k) {
-        std::vector<std::string> overrides = row.overrides;
-        overrides.push_back("solver.method=" + methods[k]);
-        const crease::Scene scene = crease::loadScene(row.scene, overrides);
-        const crease::Metrics m = crease::runScene(scene, options);
-        const auto failures = crease::stressFailures(scene, m, row.limits);
-        std::string cell;
-        for (const auto& f : failures) cell += (cell.empty() ? "" : "; ") + f;
-        if (cell.empty()) cell = "pass";
-        if (k == 0 && !failures.empty()) allPass = false;
-        std::printf("%-40s %-11s %8.3f ms/step  %s\n", row.name.c_str(), methods[k].c_str(), m.msPerStep, cell.c_str());
+        const auto outcome = crease::runStress(row.scene, row.overrides, methods[k], row.limits, options);
+        char peak[48];
+        std::snprintf(peak, sizeof peak, " (peak strain %.2g)", outcome.metrics.peakEdgeStrain);
+        std::string cell = outcome.failures.empty() ? std::string("pass") + peak : joined(outcome.failures);
+        if (!outcome.failures.empty() && outcome.survival.empty()) cell += " (survives)";
+        if (k == 0) {
+          if (!outcome.survival.empty()) ok = false;
+          if (row.knownFailure.empty() && !outcome.failures.empty()) ok = false;
+          if (!row.knownFailure.empty() && outcome.failures.empty()) {
+            ok = false;
+            std::cout << row.name << ": passes now; remove its known_failure\n";
+          }
+        }
+        std::printf("%-44s %-11s %8.3f ms/step  %s\n", row.name.c_str(), methods[k].c_str(), outcome.metrics.msPerStep,
+                    cell.c_str());
         std::fflush(stdout);
         md += " " + cell + " |";
       }
       md += "\n";
     }
     if (!table.empty()) std::ofstream(table) << md;
-    return allPass ? 0 : 1;
+    return ok ? 0 : 1;
   } catch (const crease::SceneError& e) {
     std::cerr << "crease_stress: " << e.what() << "\n";
     return 2;

@@ -739,11 +739,11 @@ void bake(WorldState& w) {
     release(w.jacobiDelta);
   }
   // Tethers for sheets whose stretch is on and inextensible; only permanent pins anchor them.
-  std::vector<std::pair<uint32_t, uint32_t>> tethered;
+  std::vector<TetherSheet> tethered;
   for (const SheetRecord& s : w.sheets)
     if ((s.systems & kSystemStretch) && s.material.stretchCompliance == 0)
-      tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount});
-  buildTethers(w.particles, w.pinned, w.edges.particles, tethered, w.tethers);
+      tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount, s.triangles});
+  buildTethers(w.particles, w.pinned, tethered, w.tethers);
   w.tetherSweep = {{0, uint32_t(w.tethers.size())}, 1, false};  // one record per particle: one range
   w.useAvx2 = w.solver.vectorize && cpuHasAvx2();
   w.needsBake = false;
@@ -850,7 +850,7 @@ static void substep(WorldState& w, float h) {
   w.selfContacts.clear();
   for (const SheetRecord& s : w.sheets)
     if (s.systems & kSystemSelfCollision) {
-      findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, s.material.friction, w.selfContacts);
+      findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, s.material.friction, h, w.selfContacts);
       ++prof.selfCollisionPasses;
     }
   prof.selfContacts = w.selfContacts.size();

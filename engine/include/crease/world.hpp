@@ -100,7 +100,7 @@ struct SheetMeasures {
   // J: kinetic + potential + bending + the stretch energy of compliant edges; particles
   // without mass (pinned, driven) carry none.
   double totalEnergy = 0;
-  double boxPenetration = 0;   // m, the deepest any particle is inside a box (0: none inside)
+  double boxPenetration = 0;   // m, the deepest any free particle is inside a box (pins may be)
   double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
   double maxSpeed = 0;         // m/s
   Vec3 angularMomentum;        // about the sheet's centre of mass (free particles), kg m^2/s
