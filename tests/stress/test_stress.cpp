@@ -1,0 +1,98 @@
+// The stress suite (tools/scenes/stress/suite.json) with the default method, seeded random
+// scenes, and the checks themselves.
+#include <catch2/catch.hpp>
+
+#include "test_support.hpp"
+#include "tools/stress.hpp"
+
+using namespace crease;
+
+namespace {
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : "; ") + x;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("stress: the default method passes every row of the suite, and survives the known failures",
+          "[stress]") {
+  const auto rows = loadStressSuite(test::scenePath("stress/suite.json"));
+  REQUIRE(rows.size() >= 19);
+  RunOptions options;
+  for (const StressRow& row : rows) {
+    const StressOutcome outcome = runStress(row.scene, row.overrides, "colored-gs", row.limits, options);
+    INFO(row.name << ": " << (outcome.failures.empty() ? "passes" : joined(outcome.failures)));
+    CHECK(outcome.survival.empty());
+    if (row.knownFailure.empty())
+      CHECK(outcome.failures.empty());
+    else
+      CHECK_FALSE(outcome.failures.empty());  // a known failure that passes now: remove its note
+  }
+}
+
+TEST_CASE("stress: 200 seeded random scenes survive (a failure names its seed)", "[stress][random]") {
+  RunOptions options;
+  for (uint64_t seed = 1; seed <= 200; ++seed) {
+    const std::string text = randomSceneJson(seed);
+    const StressOutcome outcome =
+        runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
+    INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed << "): " << joined(outcome.survival)
+                 << "\n" << text);
+    CHECK(outcome.survival.empty());
+  }
+  CHECK(randomSceneJson(7) == randomSceneJson(7));
+  CHECK(randomSceneJson(7) != randomSceneJson(8));
+}
+
+TEST_CASE("stress: the checks name what went wrong", "[stress]") {
+  const Scene scene = loadScene(test::scenePath("stress/swing.json"));
+  Metrics good;
+  good.maxEdgeStrain = 0.01;
+  good.peakEdgeStrain = 0.2;
+  CHECK(stressFailures(scene, good, {}).empty());
+  const auto failing = [&](auto change) {
+    Metrics m = good;
+    change(m);
+    return joined(stressFailures(scene, m, {}));
+  };
+  using Catch::Matchers::Contains;
+  CHECK_THAT(failing([](Metrics& m) { m.finite = false, m.error = "step 3: particle 7"; }), Contains("non-finite") && Contains("particle 7"));
+  CHECK_THAT(failing([](Metrics& m) { m.maxBoxPenetration = 2e-4; }), Contains("inside a box by 0.2 mm"));
+  CHECK(failing([](Metrics& m) { m.maxBoxPenetration = 0.9e-4; }).empty());  // within the paper's thickness
+  CHECK_THAT(failing([](Metrics& m) { m.maxSelfIntersections = 3; }), Contains("3 intersecting"));
+  CHECK_THAT(failing([](Metrics& m) { m.maxEdgeStrain = 0.06; }), Contains("end strain 0.06"));
+  CHECK_THAT(failing([](Metrics& m) { m.peakEdgeStrain = 1.5; }), Contains("peak strain 1.5"));
+  // Swing: a 0.2 m paper square (3.2 g) under 9.81 m/s^2, diagonal 0.283 m: 1% is 8.9e-5 J.
+  CHECK(failing([](Metrics& m) { m.maxMechanicalEnergyGain = 8e-5; }).empty());
+  CHECK_THAT(failing([](Metrics& m) { m.maxMechanicalEnergyGain = 1e-4; }), Contains("energy +"));
+  // Survival ignores strain and crossings, never energy, boxes or finiteness.
+  Metrics strained = good;
+  strained.maxEdgeStrain = strained.peakEdgeStrain = 50;
+  strained.maxSelfIntersections = 10;
+  CHECK(stressFailures(scene, strained, kSurvivalLimits).empty());
+  strained.maxMechanicalEnergyGain = 1.0;
+  CHECK_FALSE(stressFailures(scene, strained, kSurvivalLimits).empty());
+}
+
+TEST_CASE("stress: a malformed suite names the row and the field", "[stress][input]") {
+  test::TempDir dir;
+  const auto errorOf = [&](const std::string& text) -> std::string {
+    try {
+      loadStressSuite(dir.write("suite.json", text));
+    } catch (const SceneError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  using Catch::Matchers::Contains;
+  CHECK_THAT(errorOf("{"), Contains("suite.json") && Contains("malformed JSON"));
+  CHECK_THAT(errorOf(R"({"rows": [{"name": "a"}]})"), Contains("rows[0]") && Contains("scene"));
+  CHECK_THAT(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "colour": 1}]})"), Contains("rows[0]: colour"));
+  CHECK_THAT(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "max_edge_strain": -1}]})"),
+             Contains("rows[0]: max_edge_strain"));
+  CHECK_THAT(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "known_failure": ""}]})"), Contains("known_failure"));
+  CHECK(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "set": ["solver.iterations=3"]}]})").empty());
+}
