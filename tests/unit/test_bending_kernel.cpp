@@ -120,3 +120,21 @@ TEST_CASE("bending: the signed dihedral angle tells a mountain fold from a valle
   CHECK(std::abs(a) == Approx(0.5));
   CHECK(dihedralAngle<double>(rest.x[0], rest.x[1], rest.x[2], rest.x[3]) == Approx(0.0).margin(1e-12));
 }
+
+TEST_CASE("bending: the sliver guard caps a stencil's cotangent weights and keeps its rest flat", "[unit][bending]") {
+  // A hinge from (0,0,0) to (1,0,0) with wings at (0.5, 0, 0.004) and (0.5, 0, -1): the first
+  // triangle's angles at the hinge are 0.46 degrees (cotangent 125).
+  const Eigen::Vector3d x0(0, 0, 0), x1(1, 0, 0), x2(0.5, 0, 0.004), x3(0.5, 0, -1);
+  const BendingRest<double> r = bendingRest<double>(x0, x1, x2, x3);
+  const double limit = 1.0 / std::tan(kMinStencilAngleDeg * 3.14159265358979323846 / 180.0);
+  double largest = 0;
+  for (double k : r.K) largest = std::max(largest, std::abs(k));
+  CHECK(largest <= 2 * limit * (1 + 1e-12));  // K_i sums two cotangents, each capped
+  CHECK(largest > 0.5 * limit);               // scaled down to the cap, not dropped
+  CHECK(bendingVector<double>(r.K, x0, x1, x2, x3).norm() < 1e-12);  // the flat rest stays flat
+  CHECK(r.K[0] + r.K[1] + r.K[2] + r.K[3] == Approx(0).margin(1e-12));  // translations cost nothing
+  // A well-shaped stencil keeps its exact weights (cot 45 degrees = 1 on a regular grid).
+  const BendingRest<double> g = bendingRest<double>(x0, x1, {0, 0, 1}, {1, 0, -1});
+  CHECK(g.K[0] == Approx(1.0));
+  CHECK(g.K[1] == Approx(1.0));
+}

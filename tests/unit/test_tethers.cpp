@@ -2,7 +2,11 @@
 #include <catch2/catch.hpp>
 #include <random>
 
+#include "crease/grid.hpp"
+#include "crease/world.hpp"
+#include "engine/src/world_state.hpp"
 #include "systems/tether_system.hpp"
+#include "test_support.hpp"
 
 using namespace crease;
 
@@ -39,4 +43,73 @@ TEST_CASE("tethers: a point between two barely overlapping balls lands where the
   CHECK(q.x() == Approx(0.1f).margin(1e-6));
   CHECK(q.y() == Approx(0.0f).margin(1e-6));
   CHECK(q.z() == Approx(0.0f).margin(1e-6));
+}
+
+namespace {
+
+// An L-shaped sheet: a 10 x 10 grid (1 cm cells) with the quadrant x > 5 cm, z > 5 cm cut
+// away, pinned at its (x min, z max) corner.
+struct LSheet {
+  World world;
+  SheetId id;
+  std::vector<Vec3> rest;
+};
+
+void buildL(LSheet& l, bool cutQuadrant) {
+  GridMesh grid;
+  REQUIRE(makeGrid(test::squareGrid(0.1f, 11), &grid).ok());
+  SheetDesc desc;
+  desc.positions = grid.positions;
+  for (const auto& t : grid.triangles) {
+    const Vec3 c = {(grid.positions[t[0]].x + grid.positions[t[1]].x + grid.positions[t[2]].x) / 3, 0,
+                    (grid.positions[t[0]].z + grid.positions[t[1]].z + grid.positions[t[2]].z) / 3};
+    if (!cutQuadrant || c.x < 0.05f || c.z < 0.05f) desc.triangles.push_back(t);
+  }
+  // Vertices the cut leaves without triangles go too (a sheet has none unused).
+  std::vector<int> index(desc.positions.size(), -1);
+  std::vector<Vec3> used;
+  for (auto& t : desc.triangles)
+    for (uint32_t& v : t) {
+      if (index[v] < 0) index[v] = int(used.size()), used.push_back(desc.positions[v]);
+      v = uint32_t(index[v]);
+    }
+  desc.positions = used;
+  l.rest = used;
+  REQUIRE(l.world.addSheet(desc, &l.id).ok());
+  uint32_t corner = 0;  // (0, 10) cm
+  for (uint32_t i = 0; i < used.size(); ++i)
+    if (used[i].x < 1e-6f && used[i].z > 0.1f - 1e-6f) corner = i;
+  REQUIRE(l.world.pin(l.id, std::span<const uint32_t>(&corner, 1)).ok());
+  REQUIRE(l.world.step(1e-3f).ok());  // bakes the tethers
+}
+
+}  // namespace
+
+TEST_CASE("tethers: across a notch they follow the sheet, never the straight line", "[unit][tethers]") {
+  // From the pin at (0, 10) cm the straight line to a point (x, z) of the lower-right arm
+  // crosses the cut when x > 5 and x + z > 10 cm; the way along the sheet then turns at the
+  // inner corner (5, 5): (10, 5) is 11.2 cm away in a straight line and 12.1 cm along it.
+  for (bool cut : {false, true}) {
+    LSheet l;
+    buildL(l, cut);
+    const TetherStore& ts = l.world.state().tethers;
+    REQUIRE(ts.size() == l.rest.size() - 1);
+    const Vec3f pin = l.world.state().particles.rest[ts.anchor[0][0]];
+    for (size_t t = 0; t < ts.size(); ++t) {
+      const Vec3f x = l.world.state().particles.rest[ts.particle[t]];
+      const float straight = (x - pin).norm();
+      const Vec3f inner(0.05f, 0.0f, 0.05f);
+      // Along the sheet: straight where the line stays on it, else around the inner corner.
+      const bool blocked = cut && x.x() > 0.05f + 1e-6f && x.x() + x.z() > 0.1f + 1e-6f;
+      const float along = blocked ? (inner - pin).norm() + (x - inner).norm() : straight;
+      INFO("particle at (" << x.x() << ", " << x.z() << "), tether " << ts.length[t][0] << " m, along the sheet " << along);
+      CHECK(ts.length[t][0] >= along * (1 - 1e-5f));  // never tighter than the sheet allows
+      if (!cut)
+        CHECK(ts.length[t][0] == straight);                // flat and convex: exact straight lines
+      else
+        // Paths over edges and hinges: a regular grid offers the directions (1,0), (0,1),
+        // (1,1), (1,-1), (1,2), (2,1); the widest gap, 45 degrees, costs 1/cos(22.5) = 8.2%.
+        CHECK(ts.length[t][0] <= along * 1.083f);
+    }
+  }
 }
