@@ -170,7 +170,9 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         const Vec3f direction = distance > 1e-3f * thickness ? Vec3f(gap / distance) : Vec3f(side * n.normalized());
         // A pair that starts closer than t_c separates at kMaxSeparationSpeed at most: all at
         // once it would leave at (t_c - d) / h, energy the scene never had (a bending-only
-        // sheet squeezed in its plane reached 9 m/s in the random scenes).
+        // sheet squeezed in its plane reached 9 m/s in the random scenes). Slower than 0.2 m/s
+        // and the seed's pressed corner stays tangled after its handles let go (5 cm/s left
+        // two edges 27% stretched there).
         const float target = std::min(thickness, distance + kMaxSeparationSpeed * h);
         contacts.push_back({{v, t[0], t[1], t[2]}, {1.0f, -w[0], -w[1], -w[2]}, direction, target, friction});
       }

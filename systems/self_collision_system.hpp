@@ -45,7 +45,7 @@ SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>
                                          uint32_t count);
 
 // Layers that start a substep closer than t_c separate at no more than this (m/s).
-inline constexpr float kMaxSeparationSpeed = 0.05f;
+inline constexpr float kMaxSeparationSpeed = 0.2f;
 
 // Appends the vertex-triangle contacts of one sheet for a substep of h seconds.
 void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction, float h,

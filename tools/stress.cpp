@@ -152,6 +152,12 @@ std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, co
   return out;
 }
 
+std::string joinFailures(const std::vector<std::string>& failures) {
+  std::string s;
+  for (const auto& f : failures) s += (s.empty() ? "" : "; ") + f;
+  return s;
+}
+
 StressOutcome runStress(const Scene& scene, const StressLimits& limits, const RunOptions& options) {
   StressOutcome out;
   out.metrics = runScene(scene, options);

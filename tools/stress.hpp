@@ -49,6 +49,9 @@ std::vector<StressRow> loadStressSuite(const std::filesystem::path& file);
 // - the edge strains stayed within the limits.
 std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, const StressLimits& limits);
 
+// The failures as one line, "; " between them.
+std::string joinFailures(const std::vector<std::string>& failures);
+
 struct StressOutcome {
   Metrics metrics;
   std::vector<std::string> failures;  // against the row's limits

@@ -9,16 +9,6 @@
 
 #include "tools/stress.hpp"
 
-namespace {
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : "; ") + x;
-  return s;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
   CLI::App app{"Crease stress suite: scenes where position-based methods fail"};
   std::string suite = std::string(CREASE_SOURCE_DIR) + "/tools/scenes/stress/suite.json", table;
@@ -46,7 +36,7 @@ int main(int argc, char** argv) {
         if (outcome.survival.empty()) continue;
         ok = false;
         std::cout << "random scene, seed " << s << " (replay: crease_stress --random 1 --seed " << s
-                  << "): " << joined(outcome.survival) << "\n" << text;
+                  << "): " << crease::joinFailures(outcome.survival) << "\n" << text;
       }
       std::cout << randomCount << " random scenes from seed " << seed << (ok ? ": all survive\n" : ": some failed\n");
       return ok ? 0 : 1;
@@ -63,7 +53,7 @@ int main(int argc, char** argv) {
         const auto outcome = crease::runStress(row.scene, row.overrides, methods[k], row.limits, options);
         char peak[48];
         std::snprintf(peak, sizeof peak, " (peak strain %.2g)", outcome.metrics.peakEdgeStrain);
-        std::string cell = outcome.failures.empty() ? std::string("pass") + peak : joined(outcome.failures);
+        std::string cell = outcome.failures.empty() ? std::string("pass") + peak : crease::joinFailures(outcome.failures);
         if (!outcome.failures.empty() && outcome.survival.empty()) cell += " (survives)";
         if (k == 0) {
           if (!outcome.survival.empty()) ok = false;

@@ -2,6 +2,7 @@
 // switch it on runs none of it.
 #include <catch2/catch.hpp>
 
+#include "systems/self_collision_system.hpp"
 #include "test_support.hpp"
 
 using namespace crease;
@@ -46,14 +47,14 @@ TEST_CASE("self-collision: off costs nothing (no pass runs), on runs once a subs
 }
 
 TEST_CASE("self-collision: layers that start closer than the collision thickness separate slowly", "[physics][collision]") {
-  // Two 3 cm squares of one mesh 0.5 mm apart (t_c 2 mm), no gravity: pushed apart at once they
-  // would fly off at 1.5 mm / (1/240 s) = 0.36 m/s; they part at 5 cm/s at most.
+  // Two 3 cm squares of one mesh 0.5 mm apart (t_c 4 mm), no gravity: pushed apart at once they
+  // would fly off at 3.5 mm / (1/240 s) = 0.84 m/s; they part at kMaxSeparationSpeed at most.
   SheetDesc s = test::gridSheet(test::squareGrid(0.03f, 4, {0, 0, 0}), kSystemStretch | kSystemBend | kSystemSelfCollision);
   const SheetDesc top = test::gridSheet(test::squareGrid(0.03f, 4, {0.002f, 0.0005f, 0.002f}), 0);
   const uint32_t n = uint32_t(s.positions.size());
   s.positions.insert(s.positions.end(), top.positions.begin(), top.positions.end());
   for (auto t : top.triangles) s.triangles.push_back({t[0] + n, t[1] + n, t[2] + n});
-  s.material.collisionThickness = 0.002f;
+  s.material.collisionThickness = 0.004f;
   World world;
   REQUIRE(world.setGravity({0, 0, 0}).ok());
   SheetId id;
@@ -65,7 +66,7 @@ TEST_CASE("self-collision: layers that start closer than the collision thickness
     fastest = std::max(fastest, world.measure(id).maxSpeed);
   }
   world.copyPositions(id, x);
-  CHECK(fastest <= 0.05 * 1.05);
+  CHECK(fastest <= kMaxSeparationSpeed * 1.05);
   CHECK(fastest > 0.01);                      // they do separate
   CHECK(x[n].y - x[0].y > 0.0005f + 0.001f);  // by more than 1 mm in 0.1 s
 }

@@ -7,16 +7,6 @@
 
 using namespace crease;
 
-namespace {
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : "; ") + x;
-  return s;
-}
-
-}  // namespace
-
 TEST_CASE("stress: the default method passes every row of the suite, and survives the known failures",
           "[stress]") {
   const auto rows = loadStressSuite(test::scenePath("stress/suite.json"));
@@ -24,7 +14,7 @@ TEST_CASE("stress: the default method passes every row of the suite, and survive
   RunOptions options;
   for (const StressRow& row : rows) {
     const StressOutcome outcome = runStress(row.scene, row.overrides, "colored-gs", row.limits, options);
-    INFO(row.name << ": " << (outcome.failures.empty() ? "passes" : joined(outcome.failures)));
+    INFO(row.name << ": " << (outcome.failures.empty() ? "passes" : joinFailures(outcome.failures)));
     CHECK(outcome.survival.empty());
     if (row.knownFailure.empty())
       CHECK(outcome.failures.empty());
@@ -39,7 +29,7 @@ TEST_CASE("stress: 200 seeded random scenes survive (a failure names its seed)",
     const std::string text = randomSceneJson(seed);
     const StressOutcome outcome =
         runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
-    INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed << "): " << joined(outcome.survival)
+    INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed << "): " << joinFailures(outcome.survival)
                  << "\n" << text);
     CHECK(outcome.survival.empty());
   }
@@ -56,7 +46,7 @@ TEST_CASE("stress: the checks name what went wrong", "[stress]") {
   const auto failing = [&](auto change) {
     Metrics m = good;
     change(m);
-    return joined(stressFailures(scene, m, {}));
+    return joinFailures(stressFailures(scene, m, {}));
   };
   using Catch::Matchers::Contains;
   CHECK_THAT(failing([](Metrics& m) { m.finite = false, m.error = "step 3: particle 7"; }), Contains("non-finite") && Contains("particle 7"));
