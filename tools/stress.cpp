@@ -112,15 +112,14 @@ std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, co
 
   // Energy scales: the sheet's mass M (lumped, with its mass scale), gravity g, rest diagonal L.
   const auto& x = scene.sheet.positions;
-  std::vector<double> vertexMass(x.size(), 0.0);
+  double mass = 0;
   for (const auto& t : scene.sheet.triangles) {
     const Vec3 a = x[t[0]], b = x[t[1]], c = x[t[2]];
     const double ux = b.x - a.x, uy = b.y - a.y, uz = b.z - a.z, vx = c.x - a.x, vy = c.y - a.y, vz = c.z - a.z;
     const double cx = uy * vz - uz * vy, cy = uz * vx - ux * vz, cz = ux * vy - uy * vx;
-    for (uint32_t v : t) vertexMass[v] += std::sqrt(cx * cx + cy * cy + cz * cz) / 6.0 * scene.sheet.material.density;
+    const double third = std::sqrt(cx * cx + cy * cy + cz * cz) / 6.0 * scene.sheet.material.density;
+    for (uint32_t v : t) mass += third * (scene.sheet.massScale.empty() ? 1.0 : scene.sheet.massScale[v]);
   }
-  double mass = 0;
-  for (size_t i = 0; i < x.size(); ++i) mass += vertexMass[i] * (scene.sheet.massScale.empty() ? 1.0 : scene.sheet.massScale[i]);
   Vec3 lo = x.empty() ? Vec3{} : x[0], hi = lo;
   for (const Vec3& p : x) {
     lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
