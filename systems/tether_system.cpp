@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <limits>
 #include <queue>
 #include <tuple>
 
@@ -15,8 +14,22 @@ using Vec3d = Eigen::Vector3d;
 
 Vec3d restOf(const ParticleStore& ps, uint32_t i) { return ps.rest[i].cast<double>(); }
 
+// Every triangle's edges as (lower end, upper end, opposite vertex, 1 if the triangle runs
+// lower to upper), sorted: an edge's one or two triangles are neighbours in the list.
+std::vector<std::array<uint32_t, 4>> sortedHalfEdges(const TetherSheet& sheet) {
+  std::vector<std::array<uint32_t, 4>> out;
+  for (const auto& t : sheet.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = t[k], b = t[(k + 1) % 3];
+      out.push_back({std::min(a, b), std::max(a, b), t[(k + 2) % 3], a < b});
+    }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 // Is the rest sheet flat with a convex outline, so straight lines are distances along it?
-bool flatAndConvex(const ParticleStore& ps, const TetherSheet& sheet) {
+bool flatAndConvex(const ParticleStore& ps, const TetherSheet& sheet,
+                   const std::vector<std::array<uint32_t, 4>>& halfEdges) {
   if (sheet.triangles.empty()) return false;
   const auto x = [&](uint32_t local) { return restOf(ps, sheet.begin + local); };
   const auto& t0 = sheet.triangles[0];
@@ -27,13 +40,6 @@ bool flatAndConvex(const ParticleStore& ps, const TetherSheet& sheet) {
   for (uint32_t i = 0; i < sheet.end - sheet.begin; ++i)
     if (std::abs(normal.dot(x(i) - x(t0[0]))) > tolerance) return false;
   // Boundary edges (used by one triangle), directed as their triangle runs.
-  std::vector<std::array<uint32_t, 3>> halfEdges;  // (min, max, forward?)
-  for (const auto& t : sheet.triangles)
-    for (int k = 0; k < 3; ++k) {
-      const uint32_t a = t[k], b = t[(k + 1) % 3];
-      halfEdges.push_back({std::min(a, b), std::max(a, b), a < b});
-    }
-  std::sort(halfEdges.begin(), halfEdges.end());
   std::vector<std::array<uint32_t, 2>> boundary;
   std::vector<uint32_t> boundaryVertices;
   for (size_t k = 0; k < halfEdges.size();) {
@@ -41,7 +47,7 @@ bool flatAndConvex(const ParticleStore& ps, const TetherSheet& sheet) {
     while (next < halfEdges.size() && halfEdges[next][0] == halfEdges[k][0] && halfEdges[next][1] == halfEdges[k][1]) ++next;
     if (next - k == 1) {
       const auto& e = halfEdges[k];
-      boundary.push_back(e[2] ? std::array{e[0], e[1]} : std::array{e[1], e[0]});
+      boundary.push_back(e[3] ? std::array{e[0], e[1]} : std::array{e[1], e[0]});
       boundaryVertices.push_back(e[0]);
       boundaryVertices.push_back(e[1]);
     }
@@ -92,7 +98,8 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
       out.length.push_back({first.first, second.first});
     };
 
-    if (flatAndConvex(ps, sheet)) {
+    const std::vector<std::array<uint32_t, 4>> halfEdges = sortedHalfEdges(sheet);
+    if (flatAndConvex(ps, sheet, halfEdges)) {
       std::vector<std::pair<uint32_t, uint32_t>> anchors;  // each piece's pins, sampled
       for (size_t first = 0; first < pins.size();) {
         size_t last = first;
@@ -120,16 +127,8 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
     // Paths along the sheet: edges, and hinge shortcuts between the wings of two triangles.
     const auto x = [&](uint32_t local) { return restOf(ps, sheet.begin + local); };
     std::vector<std::tuple<uint32_t, uint32_t, double>> links;
-    std::vector<std::array<uint32_t, 4>> halfEdges;  // (min, max, opposite vertex, triangle)
-    for (uint32_t f = 0; f < sheet.triangles.size(); ++f) {
-      const auto& t = sheet.triangles[f];
-      for (int k = 0; k < 3; ++k) {
-        const uint32_t a = t[k], b = t[(k + 1) % 3], c = t[(k + 2) % 3];
-        halfEdges.push_back({std::min(a, b), std::max(a, b), c, f});
-        links.push_back({a, b, (x(a) - x(b)).norm()});
-      }
-    }
-    std::sort(halfEdges.begin(), halfEdges.end());
+    for (const auto& t : sheet.triangles)
+      for (int k = 0; k < 3; ++k) links.push_back({t[k], t[(k + 1) % 3], (x(t[k]) - x(t[(k + 1) % 3])).norm()});
     for (size_t k = 0; k + 1 < halfEdges.size(); ++k) {
       const auto& h0 = halfEdges[k];
       const auto& h1 = halfEdges[k + 1];

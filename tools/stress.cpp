@@ -106,8 +106,7 @@ std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, co
   }
   const float thickness = scene.sheet.material.thickness;
   if (m.maxBoxPenetration > thickness) out.push_back("inside a box by " + number(m.maxBoxPenetration * 1e3) + " mm");
-  const bool survival = std::isinf(limits.maxEdgeStrain);
-  if (!survival && (scene.sheet.systems & kSystemSelfCollision) && m.maxSelfIntersections > 0)
+  if (limits.selfIntersections && (scene.sheet.systems & kSystemSelfCollision) && m.maxSelfIntersections > 0)
     out.push_back(std::to_string(m.maxSelfIntersections) + " intersecting triangle pairs");
 
   // Energy scales: the sheet's mass M (lumped, with its mass scale), gravity g, rest diagonal L.

@@ -18,11 +18,12 @@ namespace crease {
 struct StressLimits {
   double maxEdgeStrain = 0.05;
   double peakEdgeStrain = 1.0;
+  bool selfIntersections = true;  // with self-collision on, none may intersect
 };
 
 // Surviving is less than passing: finite, never inside a box, and no energy gained (strain
 // and self-intersections are not judged). Every run must survive.
-constexpr StressLimits kSurvivalLimits{INFINITY, INFINITY};
+constexpr StressLimits kSurvivalLimits{INFINITY, INFINITY, false};
 
 // A row of tools/scenes/stress/suite.json: a scene file, overrides and its limits.
 struct StressRow {
@@ -38,11 +39,10 @@ struct StressRow {
 // Reads the suite; throws SceneError naming the file and the field.
 std::vector<StressRow> loadStressSuite(const std::filesystem::path& file);
 
-// Why a run fails the checks (empty: it passed); with kSurvivalLimits, why it did not survive
-// (self-intersections are then not counted):
+// Why a run fails the checks (empty: it passed); with kSurvivalLimits, why it did not survive:
 // - the state stayed finite;
 // - no particle ended a step deeper inside a box than the sheet's thickness;
-// - with self-collision on, no two triangles ever intersected;
+// - with self-collision on (and limits.selfIntersections), no two triangles ever intersected;
 // - energy: kinetic plus gravitational energy never rose above its start by more than 1% of
 //   M g L (sheet mass, gravity, rest diagonal) plus what drivers may put in: M (2 v)^2 / 2
 //   (v the fastest key of a handle or box: a bounce off it) and M g D (D its farthest offset);
