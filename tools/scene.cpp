@@ -208,11 +208,12 @@ std::vector<Keyframe> parseKeys(const Field& f) {
 }
 
 // The particles a pin or handle selects: a corner, explicit indices, a region of the rest
-// sheet, or the first columns of every row of a generated grid.
+// sheet, the first columns of every row of a generated grid, or its first rows.
 std::vector<uint32_t> parseSelection(const Field& f, const Scene& scene, const std::vector<uint32_t>& rowStart) {
   const auto& pos = scene.sheet.positions;
-  const int given = int(f.has("corner")) + int(f.has("particles")) + int(f.has("region")) + int(f.has("first_columns"));
-  if (given != 1) f.fail("needs exactly one of corner, particles, region, first_columns");
+  const int given = int(f.has("corner")) + int(f.has("particles")) + int(f.has("region")) +
+                    int(f.has("first_columns")) + int(f.has("first_rows"));
+  if (given != 1) f.fail("needs exactly one of corner, particles, region, first_columns, first_rows");
   std::vector<uint32_t> out;
   if (f.has("corner")) {
     const Field c = f["corner"];
@@ -250,13 +251,18 @@ std::vector<uint32_t> parseSelection(const Field& f, const Scene& scene, const s
       if (p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z) out.push_back(i);
     }
     if (out.empty()) r.fail("selects no particle");
-  } else {
+  } else if (f.has("first_columns")) {
     const Field c = f["first_columns"];
     if (rowStart.empty()) c.fail("needs a generated grid sheet");
     const int64_t columns = c.integer(1, 1 << 20);
     for (size_t row = 0; row + 1 < rowStart.size(); ++row)
       for (uint32_t i = rowStart[row]; i < rowStart[row + 1] && int64_t(i - rowStart[row]) < columns; ++i)
         out.push_back(i);
+  } else {
+    const Field c = f["first_rows"];
+    if (rowStart.empty()) c.fail("needs a generated grid sheet");
+    const size_t rows = size_t(c.integer(1, int64_t(rowStart.size()) - 1));
+    for (uint32_t i = 0; i < rowStart[rows]; ++i) out.push_back(i);
   }
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
@@ -339,7 +345,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     const size_t n = list.arraySize(0, 4096);
     for (size_t k = 0; k < n; ++k) {
       const Field entry = list.at(k);
-      entry.object({"corner", "particles", "region", "first_columns", "factor"});
+      entry.object({"corner", "particles", "region", "first_columns", "first_rows", "factor"});
       if (!entry.has("factor")) entry.fail("needs a factor");
       const double factor = entry["factor"].positive();
       if (factor > 1e6 || factor < 1e-6) entry["factor"].fail("must lie in [1e-6, 1e6]");
@@ -353,7 +359,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     const size_t n = pins.arraySize(0, 100000);
     for (size_t k = 0; k < n; ++k) {
       const Field pin = pins.at(k);
-      pin.object({"corner", "particles", "region", "first_columns"});
+      pin.object({"corner", "particles", "region", "first_columns", "first_rows"});
       for (uint32_t i : parseSelection(pin, scene, rowStart)) scene.pins.push_back(i);
       std::sort(scene.pins.begin(), scene.pins.end());  // overlapping selections pin once
       scene.pins.erase(std::unique(scene.pins.begin(), scene.pins.end()), scene.pins.end());
@@ -365,7 +371,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     std::set<uint32_t> driven;
     for (size_t k = 0; k < n; ++k) {
       const Field h = handles.at(k);
-      h.object({"corner", "particles", "region", "first_columns", "keys", "release"});
+      h.object({"corner", "particles", "region", "first_columns", "first_rows", "keys", "release"});
       SceneHandle handle;
       handle.particles = parseSelection(h, scene, rowStart);
       for (uint32_t i : handle.particles)

@@ -85,6 +85,16 @@ TEST_CASE("bad input: pins, boxes, methods and systems", "[unit][input]") {
   CHECK_THAT(errorOf(kGood, {}, {"handles=[{\"corner\": \"top-left\", \"keys\": [{\"t\": 1, \"offset\": [0,0,0]}, {\"t\": 0, \"offset\": [0,0,0]}]}]"}),
              Contains("handles[0].keys[1].t: keys must be in time order"));
   CHECK_THAT(errorOf(kGood, {}, {"probe.fold_line=[[5,0],[5,1]]"}), Contains("probe.fold_line"));
+  CHECK_THAT(errorOf(kGood, {}, {"pins=[{\"first_rows\": 6}]"}), Contains("pins[0].first_rows") && Contains("between 1 and 5"));
+  CHECK_THAT(errorOf(kGood, {}, {"pins=[{\"first_rows\": 1, \"first_columns\": 1}]"}), Contains("needs exactly one of"));
+}
+
+TEST_CASE("scene: first_rows pins whole rows of a grid, first_columns the start of every row", "[unit][input]") {
+  test::TempDir dir;
+  const auto file = dir.write("scene.json", kGood);  // 5 x 5
+  CHECK(loadScene(file, {"pins=[{\"first_rows\": 2}]"}).pins == std::vector<uint32_t>{0, 1, 2, 3, 4, 5, 6, 7, 8, 9});
+  CHECK(loadScene(file, {"pins=[{\"first_columns\": 2}]"}).pins ==
+        std::vector<uint32_t>{0, 1, 5, 6, 10, 11, 15, 16, 20, 21});
 }
 
 TEST_CASE("bad input: a scene over the particle limit is refused before anything is allocated", "[unit][input]") {
