@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 #include <queue>
 #include <tuple>
 
@@ -27,18 +28,28 @@ std::vector<std::array<uint32_t, 4>> sortedHalfEdges(const TetherSheet& sheet) {
   return out;
 }
 
-// Is the rest sheet flat with a convex outline, so straight lines are distances along it?
-bool flatAndConvex(const ParticleStore& ps, const TetherSheet& sheet,
-                   const std::vector<std::array<uint32_t, 4>>& halfEdges) {
-  if (sheet.triangles.empty()) return false;
+// The rest sheet's unit normal if it is flat (every particle within 1e-6 of its extent of one
+// plane), else zero.
+Vec3d flatNormal(const ParticleStore& ps, const TetherSheet& sheet) {
+  if (sheet.triangles.empty()) return Vec3d::Zero();
   const auto x = [&](uint32_t local) { return restOf(ps, sheet.begin + local); };
   const auto& t0 = sheet.triangles[0];
   const Vec3d normal = (x(t0[1]) - x(t0[0])).cross(x(t0[2]) - x(t0[0])).normalized();
+  if (!normal.allFinite()) return Vec3d::Zero();
   double extent = 0;
   for (uint32_t i = 0; i < sheet.end - sheet.begin; ++i) extent = std::max(extent, (x(i) - x(t0[0])).norm());
-  const double tolerance = 1e-6 * extent;
   for (uint32_t i = 0; i < sheet.end - sheet.begin; ++i)
-    if (std::abs(normal.dot(x(i) - x(t0[0]))) > tolerance) return false;
+    if (std::abs(normal.dot(x(i) - x(t0[0]))) > 1e-6 * extent) return Vec3d::Zero();
+  return normal;
+}
+
+// Is the flat rest sheet's outline convex, so straight lines are distances along it?
+bool convexOutline(const ParticleStore& ps, const TetherSheet& sheet, const Vec3d& normal,
+                   const std::vector<std::array<uint32_t, 4>>& halfEdges) {
+  const auto x = [&](uint32_t local) { return restOf(ps, sheet.begin + local); };
+  double extent = 0;
+  for (uint32_t i = 0; i < sheet.end - sheet.begin; ++i) extent = std::max(extent, (x(i) - x(0)).norm());
+  const double tolerance = 1e-6 * extent;
   // Boundary edges (used by one triangle), directed as their triangle runs.
   std::vector<std::array<uint32_t, 2>> boundary;
   std::vector<uint32_t> boundaryVertices;
@@ -64,6 +75,102 @@ bool flatAndConvex(const ParticleStore& ps, const TetherSheet& sheet,
   }
   return true;
 }
+
+// Line of sight on a flat rest sheet: does the straight segment between two particles stay
+// on the sheet? It is walked triangle by triangle from one end; leaving through a boundary
+// edge, or starting out of the sheet at a boundary vertex, means no. Coordinates are the two
+// of the plane's three that the normal's largest component leaves, taken from the float rest
+// positions, so every orientation test is exact in double (25-bit differences, 50-bit products).
+class SightLines {
+ public:
+  SightLines(const ParticleStore& ps, const TetherSheet& sheet, const Vec3d& normal) : triangles_(sheet.triangles.begin(), sheet.triangles.end()) {
+    int drop = 0;
+    for (int c = 1; c < 3; ++c)
+      if (std::abs(normal[c]) > std::abs(normal[drop])) drop = c;
+    const int u = (drop + 1) % 3, v = (drop + 2) % 3;
+    const uint32_t n = sheet.end - sheet.begin;
+    point_.resize(n);
+    for (uint32_t i = 0; i < n; ++i) point_[i] = {double(ps.rest[sheet.begin + i][u]), double(ps.rest[sheet.begin + i][v])};
+    // Wind every triangle counter-clockwise in these coordinates.
+    for (auto& t : triangles_)
+      if (orient(t[0], t[1], t[2]) < 0) std::swap(t[1], t[2]);
+    // Triangles around each vertex, and the neighbour across each edge (edge k: t[k], t[k+1]).
+    start_.assign(n + 1, 0);
+    for (const auto& t : triangles_)
+      for (uint32_t w : t) ++start_[w + 1];
+    for (uint32_t i = 0; i < n; ++i) start_[i + 1] += start_[i];
+    around_.resize(start_[n]);
+    std::vector<uint32_t> fill(start_.begin(), start_.end() - 1);
+    std::vector<std::array<uint32_t, 4>> edges;  // (low, high, triangle, k)
+    for (uint32_t f = 0; f < triangles_.size(); ++f)
+      for (uint32_t k = 0; k < 3; ++k) {
+        const uint32_t a = triangles_[f][k], b = triangles_[f][(k + 1) % 3];
+        around_[fill[a]++] = f;
+        edges.push_back({std::min(a, b), std::max(a, b), f, k});
+      }
+    std::sort(edges.begin(), edges.end());
+    across_.assign(triangles_.size(), {kNone, kNone, kNone});
+    for (size_t k = 0; k + 1 < edges.size(); ++k)
+      if (edges[k][0] == edges[k + 1][0] && edges[k][1] == edges[k + 1][1]) {
+        across_[edges[k][2]][edges[k][3]] = edges[k + 1][2];
+        across_[edges[k + 1][2]][edges[k + 1][3]] = edges[k][2];
+      }
+  }
+
+  bool visible(uint32_t from, uint32_t to) const {
+    uint32_t at = from;
+    // Each triangle is entered at most once per vertex the segment passes through; the bound
+    // only guards against a malformed mesh.
+    for (size_t budget = 4 * triangles_.size() + 8; budget > 0; --budget) {
+      if (at == to) return true;
+      // The triangle around `at` whose corner holds the direction to `to`.
+      uint32_t f = kNone, a = 0, b = 0;
+      for (uint32_t k = start_[at]; k < start_[at + 1] && f == kNone; ++k) {
+        const auto& t = triangles_[around_[k]];
+        const int c = t[0] == at ? 0 : t[1] == at ? 1 : 2;
+        const uint32_t p = t[(c + 1) % 3], q = t[(c + 2) % 3];
+        if (orient(at, p, to) >= 0 && orient(at, to, q) >= 0) f = around_[k], a = p, b = q;
+      }
+      if (f == kNone) return false;  // the segment leaves the sheet at `at`
+      if (a == to || b == to) return true;
+      if (orient(at, to, a) == 0) { at = a; continue; }  // along the edge to a: go on from a
+      if (orient(at, to, b) == 0) { at = b; continue; }
+      // Cross triangles through the edges the line separates: a to its right, b to its left.
+      const uint32_t origin = at;
+      for (;;) {
+        const uint32_t next = across_[f][edgeIndex(f, a, b)];
+        if (next == kNone || --budget == 0) return false;  // out through the boundary
+        f = next;
+        const auto& t = triangles_[f];
+        const uint32_t c = t[0] != a && t[0] != b ? t[0] : t[1] != a && t[1] != b ? t[1] : t[2];
+        if (c == to) return true;
+        const double side = orient(origin, to, c);
+        if (side == 0) { at = c; break; }  // through the vertex c: go on from there
+        (side > 0 ? b : a) = c;
+      }
+    }
+    return false;
+  }
+
+ private:
+  static constexpr uint32_t kNone = uint32_t(-1);
+  double orient(uint32_t o, uint32_t p, uint32_t q) const {
+    const auto& O = point_[o];
+    const auto& P = point_[p];
+    const auto& Q = point_[q];
+    return (P[0] - O[0]) * (Q[1] - O[1]) - (P[1] - O[1]) * (Q[0] - O[0]);
+  }
+  uint32_t edgeIndex(uint32_t f, uint32_t a, uint32_t b) const {
+    const auto& t = triangles_[f];
+    for (uint32_t k = 0; k < 3; ++k)
+      if ((t[k] == a && t[(k + 1) % 3] == b) || (t[k] == b && t[(k + 1) % 3] == a)) return k;
+    return 0;
+  }
+  std::vector<std::array<uint32_t, 3>> triangles_;
+  std::vector<std::array<double, 2>> point_;
+  std::vector<uint32_t> start_, around_;
+  std::vector<std::array<uint32_t, 3>> across_;
+};
 
 }  // namespace
 
@@ -99,7 +206,9 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
     };
 
     const std::vector<std::array<uint32_t, 4>> halfEdges = sortedHalfEdges(sheet);
-    if (flatAndConvex(ps, sheet, halfEdges)) {
+    const Vec3d normal = flatNormal(ps, sheet);
+    const bool flat = normal != Vec3d::Zero();
+    if (flat && convexOutline(ps, sheet, normal, halfEdges)) {
       std::vector<std::pair<uint32_t, uint32_t>> anchors;  // each piece's pins, sampled
       for (size_t first = 0; first < pins.size();) {
         size_t last = first;
@@ -157,19 +266,49 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
     std::vector<uint32_t> fill(start.begin(), start.end() - 1);
     for (const auto& [a, b, d] : links) adjacent[fill[a]++] = {b, d}, adjacent[fill[b]++] = {a, d};
 
-    // Dijkstra from every pin at once, keeping each particle's two nearest distinct pins.
-    using Entry = std::tuple<double, uint32_t, uint32_t>;  // (distance, particle, pin)
+    // Dijkstra from every pin at once, keeping each particle's two nearest distinct pins. On a
+    // flat sheet a path also goes straight from the last corner it turned at (its pivot) to
+    // the next particle wherever that line stays on the sheet (Lazy Theta*, Nash, Koenig and
+    // Tovey 2010: the line is assumed clear when pushed and checked when popped, one walk per
+    // particle and pin). Paths then turn only where the outline makes them, and come out at
+    // the geodesic instead of up to 8.2% longer. Every path is still one along the sheet, so
+    // never shorter than it.
+    std::optional<SightLines> sight;
+    if (flat) sight.emplace(ps, sheet, normal);
+    // (distance, particle, pin, pivot, distance at the pivot)
+    using Entry = std::tuple<double, uint32_t, uint32_t, uint32_t, double>;
     std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
     std::vector<std::array<std::pair<float, uint32_t>, 2>> label(n);
     std::vector<uint8_t> labels(n, 0);
-    for (const auto& [p, pin] : pins) queue.push({0.0, pin, pin});
+    const auto labelled = [&](uint32_t i, uint32_t pin) {
+      return labels[i] == 2 || (labels[i] == 1 && label[i][0].second == pin);
+    };
+    for (const auto& [p, pin] : pins) queue.push({0.0, pin, pin, pin, 0.0});
     while (!queue.empty()) {
-      const auto [d, i, pin] = queue.top();
+      const auto [d, i, pin, pivot, atPivot] = queue.top();
       queue.pop();
-      if (labels[i] == 2 || (labels[i] == 1 && label[i][0].second == pin)) continue;
+      if (labelled(i, pin)) continue;
+      if (sight && !sight->visible(pivot, i)) {
+        // The line from the pivot leaves the sheet: come from the best neighbour instead.
+        Entry best{INFINITY, i, pin, i, 0.0};
+        for (uint32_t k = start[i]; k < start[i + 1]; ++k) {
+          const uint32_t j = adjacent[k].first;
+          for (uint8_t l = 0; l < labels[j]; ++l)
+            if (label[j][l].second == pin && label[j][l].first + adjacent[k].second < std::get<0>(best))
+              best = {label[j][l].first + adjacent[k].second, i, pin, j, label[j][l].first};
+        }
+        if (std::get<0>(best) < INFINITY) queue.push(best);
+        continue;
+      }
       label[i][labels[i]++] = {float(d), pin};
-      for (uint32_t k = start[i]; k < start[i + 1]; ++k)
-        if (labels[adjacent[k].first] < 2) queue.push({d + adjacent[k].second, adjacent[k].first, pin});
+      for (uint32_t k = start[i]; k < start[i + 1]; ++k) {
+        const uint32_t j = adjacent[k].first;
+        if (labelled(j, pin)) continue;
+        if (sight)
+          queue.push({atPivot + (x(j) - x(pivot)).norm(), j, pin, pivot, atPivot});
+        else
+          queue.push({d + adjacent[k].second, j, pin, i, d});
+      }
     }
     for (uint32_t i = 0; i < n; ++i)
       if (!pinned[sheet.begin + i] && labels[i] > 0) emit(i, label[i][0], label[i][labels[i] - 1]);

@@ -73,9 +73,12 @@ struct TetherSheet {
 // - any other sheet (holes, notches, curved or several pieces) takes shortest paths over its
 //   edges and across each hinge (the straight line between the two wings in the unfolded
 //   pair of triangles), found by a Dijkstra search from every pin at once that keeps the two
-//   nearest pins per particle. A path on the sheet is never shorter than the geodesic; on a
-//   regular grid it is at most 8.2% longer (the widest gap between the directions edges and
-//   shortcuts offer is 45 degrees), so such a sheet's tethers are that much looser.
+//   nearest pins per particle. A path on the sheet is never shorter than the geodesic. On a
+//   flat sheet, paths also run straight wherever the line stays on the sheet (any-angle
+//   search), so they turn only at the outline's corners and come out at the geodesic. On a
+//   curved one they keep to edges and hinges: on a regular grid at most 8.2% longer (the
+//   widest gap between the directions those offer is 45 degrees), so its tethers are that
+//   much looser.
 void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, std::span<const TetherSheet> sheets,
                   TetherStore& out);
 

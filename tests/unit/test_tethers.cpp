@@ -107,9 +107,10 @@ TEST_CASE("tethers: across a notch they follow the sheet, never the straight lin
       if (!cut)
         CHECK(ts.length[t][0] == straight);                // flat and convex: exact straight lines
       else
-        // Paths over edges and hinges: a regular grid offers the directions (1,0), (0,1),
-        // (1,1), (1,-1), (1,2), (2,1); the widest gap, 45 degrees, costs 1/cos(22.5) = 8.2%.
-        CHECK(ts.length[t][0] <= along * 1.083f);
+        // Any-angle paths on the flat sheet turn only at the inner corner: the geodesic. (Over
+        // edges and hinges alone, a regular grid's directions (1,0), (0,1), (1,1), (1,-1),
+        // (1,2), (2,1) would leave up to 1/cos(22.5 degrees) = 8.2%.)
+        CHECK(ts.length[t][0] <= along * 1.0001f);
     }
   }
 }
