@@ -79,11 +79,13 @@ bool convexOutline(const ParticleStore& ps, const TetherSheet& sheet, const Vec3
 // Line of sight on a flat rest sheet: does the straight segment between two particles stay
 // on the sheet? It is walked triangle by triangle from one end; leaving through a boundary
 // edge, or starting out of the sheet at a boundary vertex, means no. Coordinates are the two
-// of the plane's three that the normal's largest component leaves, taken from the float rest
-// positions, so every orientation test is exact in double (25-bit differences, 50-bit products).
+// of the plane's three that the normal's largest component leaves (orientation is kept), in
+// double. Where a line passes within rounding of a vertex, a wrong sign can only move it by
+// that much, and a malformed mesh ends the walk with "no".
 class SightLines {
  public:
-  SightLines(const ParticleStore& ps, const TetherSheet& sheet, const Vec3d& normal) : triangles_(sheet.triangles.begin(), sheet.triangles.end()) {
+  SightLines(const ParticleStore& ps, const TetherSheet& sheet, const Vec3d& normal)
+      : triangles_(sheet.triangles.begin(), sheet.triangles.end()) {
     int drop = 0;
     for (int c = 1; c < 3; ++c)
       if (std::abs(normal[c]) > std::abs(normal[drop])) drop = c;
