@@ -33,6 +33,13 @@ inline T cotangent(const Vec3T<T>& a, const Vec3T<T>& b) {
   return a.dot(b) / a.cross(b).norm();
 }
 
+// A0 + A1: the areas of the stencil's two triangles (hinge x0 x1, wings x2 and x3).
+template <class T>
+inline T stencilAreaSum(const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x2, const Vec3T<T>& x3) {
+  const Vec3T<T> e0 = x1 - x0;
+  return T(0.5) * (e0.cross(x2 - x0).norm() + e0.cross(x3 - x0).norm());
+}
+
 // Rest quantities of a stencil from its rest positions.
 template <class T>
 inline BendingRest<T> bendingRest(const Vec3T<T>& x0, const Vec3T<T>& x1, const Vec3T<T>& x2, const Vec3T<T>& x3) {
@@ -49,7 +56,7 @@ inline BendingRest<T> bendingRest(const Vec3T<T>& x0, const Vec3T<T>& x1, const 
   const T limit = T(1) / std::tan(T(kMinStencilAngleDeg) * T(3.14159265358979323846) / T(180));
   if (largest > limit)
     for (T& k : r.K) k *= limit / largest;
-  r.areaSum = T(0.5) * (e0.cross(e1).norm() + e0.cross(e2).norm());
+  r.areaSum = stencilAreaSum<T>(x0, x1, x2, x3);
   r.hingeLength = e0.norm();
   return r;
 }

@@ -694,9 +694,38 @@ Status World::setHandleTarget(HandleId id, Vec3 offset, float seconds) {
   return Status::success();
 }
 
+// Bending compliance from the pins (DESIGN 1.3 with one addition). A stencil's compliance
+// alpha_b = (A0 + A1) / B spreads its hinge's angle over both triangles. When one of them is
+// pinned whole (a clamp), only the free one can curve: it holds the same angle over half the
+// width, at twice the energy, so alpha_b halves. Without this a clamped cantilever behaves as
+// if it were longer by half a row: 17% too much tip drop at 12 rows, an error of first order
+// in the row spacing; with it, second order (0.7% at 12 rows for a chain of hinges).
+static void setBendingCompliance(WorldState& w) {
+  StencilStore& ss = w.stencils;
+  const auto& pinned = w.pinned;
+  for (size_t s = 0; s < ss.size(); ++s) {
+    const auto& q = ss.particles[s];
+    const SheetRecord* sheet = nullptr;
+    for (const SheetRecord& r : w.sheets)
+      if (q[0] >= r.particleBegin && q[0] < r.particleBegin + r.particleCount) sheet = &r;
+    const auto rest = [&](uint32_t i) { return w.particles.rest[i].cast<double>().eval(); };
+    const double areaSum = stencilAreaSum<double>(rest(q[0]), rest(q[1]), rest(q[2]), rest(q[3]));
+    float base = float(areaSum / double(sheet->material.bendingStiffness));
+    if (pinned[q[0]] && pinned[q[1]] && (pinned[q[2]] || pinned[q[3]])) base *= 0.5f;
+    if (!ss.hasRestState()) {
+      ss.compliance[s] = base;
+      continue;
+    }
+    ss.baseCompliance[s] = base;
+    const PlasticMaterial& mat = w.plasticMaterials[ss.sheet[s]];
+    ss.compliance[s] = mat.damage && ss.damage[s] > 0 ? base * (1.0f + mat.weakening * ss.damage[s]) : base;
+  }
+}
+
 // Colours the constraint graph and permutes the stores so every colour is one range.
 void bake(WorldState& w) {
   StencilStore& ss = w.stencils;
+  setBendingCompliance(w);
   if (const std::vector<uint32_t> order = canonicalOrder(w.edges.particles); !order.empty()) {
     permute(order, w.edges.particles, w.edges.restLength);
     if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);

@@ -1,7 +1,7 @@
-// The cantilever (tools/scenes/cantilever.json) on meshes where XPBD converges in float32:
-// 6 and 12 rows of triangles along the strip, 16 substeps. There the settled tip drop is a
+// The cantilever (tools/scenes/cantilever.json: paper80, 10 cm free, 3.85 cm wide, clamped by
+// two rows) on meshes where XPBD converges in float32. There the settled tip drop is a
 // property of the material and the mesh, not of the solver's effort; plain PBD's is a
-// property of the effort.
+// property of the effort. The reference is the elastica (tools/reference/elastica.hpp).
 #include <catch2/catch.hpp>
 #include <cmath>
 
@@ -12,40 +12,61 @@ using namespace crease;
 
 namespace {
 
-// The settled tip drop with `rows` rows of equilateral triangles along the 10 cm free length
-// (as tools/accuracy_speed builds them: the width stays 19.2 mm).
-double settledDrop(const std::string& method, int iterations, int rows = 12) {
-  const double dz = 0.1 / rows, dx = 2 * dz / std::sqrt(3.0);
-  const int columns = int(std::lround(0.019245 / dx)) + 1;
+struct Settings {
+  std::string method = "colored-gs";
+  int substeps = 16, iterations = 50;
+  int rows = 12;         // rows of equilateral triangles along the 10 cm free length
+  double alpha = 2.616;  // q L^3 / B; paper80's own: 0.08 * 9.81 * 0.1^3 / 3e-4
+};
+
+// The settled tip drop, m, built as tools/accuracy_speed builds the mesh.
+double settledDrop(const Settings& s) {
+  const double dz = 0.1 / s.rows, dx = 2 * dz / std::sqrt(3.0);
+  const int columns = int(std::lround(0.03849 / dx)) + 1;
+  const double density = s.alpha * 3e-4 / (9.81 * 1e-3);
   return test::runSceneFile("cantilever.json",
-                            {"duration=2", "solver.damping=4", "solver.substeps=16",
-                             "solver.iterations=" + std::to_string(iterations), "solver.method=" + method,
-                             "sheet.grid.resolution=[" + std::to_string(columns) + "," + std::to_string(rows + 2) + "]",
+                            {"duration=2", "solver.damping=4", "solver.substeps=" + std::to_string(s.substeps),
+                             "solver.iterations=" + std::to_string(s.iterations), "solver.method=" + s.method,
+                             "sheet.material.density=" + std::to_string(density),
+                             "sheet.grid.resolution=[" + std::to_string(columns) + "," + std::to_string(s.rows + 2) + "]",
                              "sheet.grid.size=[" + std::to_string((columns - 1) * dx) + "," +
-                                 std::to_string((rows + 1) * dz) + "]"})
+                                 std::to_string((s.rows + 1) * dz) + "]"})
       .maxDrop;
 }
+
+double elastica(double alpha) { return 0.1 * reference::elasticaTipDrop(alpha); }
 
 }  // namespace
 
 TEST_CASE("cantilever: once converged, XPBD's sag does not depend on the iteration count; PBD's does",
           "[physics][solver]") {
-  const double xpbd50 = settledDrop("colored-gs", 50), xpbd200 = settledDrop("colored-gs", 200);
-  const double pbd50 = settledDrop("pbd", 50), pbd200 = settledDrop("pbd", 200);
+  Settings s;
+  const double xpbd50 = settledDrop(s);
+  s.iterations = 200;
+  const double xpbd200 = settledDrop(s);
+  s.method = "pbd";
+  const double pbd200 = settledDrop(s);
+  s.iterations = 50;
+  const double pbd50 = settledDrop(s);
   INFO("tip drop at 50 / 200 iterations: xpbd " << xpbd50 << " / " << xpbd200 << " m, pbd " << pbd50 << " / "
                                                 << pbd200 << " m");
-  REQUIRE(xpbd50 > 0.03);  // it sags: 37 mm (the elastica says 30 mm: alpha 2.6, and 12 rows are coarse)
+  REQUIRE(xpbd50 > 0.03);  // it sags (the elastica: 30 mm)
   CHECK(xpbd200 == Approx(xpbd50).epsilon(0.01));
   CHECK(pbd200 < 0.5 * pbd50);
 }
 
-TEST_CASE("cantilever: converged, the error against the elastica falls as the mesh is refined",
+TEST_CASE("cantilever: converged, alpha 3 hangs within 2% of the elastica, closer as the mesh is refined",
           "[physics][solver]") {
-  // paper80: alpha = q L^3 / B = 0.08 * 9.81 * 0.1^3 / 3e-4.
-  const double reference = 0.1 * reference::elasticaTipDrop(0.08 * 9.81 * 1e-3 / 3e-4);
-  const double coarse = settledDrop("colored-gs", 50, 6), fine = settledDrop("colored-gs", 50, 12);
-  INFO("tip drop " << coarse << " m at 6 rows, " << fine << " m at 12, elastica " << reference << " m");
-  // 38% and 23% too far here, falling at about first order in the row spacing. Issue 6's 2%
-  // would need about 150 rows, where float32 no longer lets the solver converge.
-  CHECK(std::abs(fine - reference) < 0.7 * std::abs(coarse - reference));
+  // 24 rows: 96 substeps x 100 iterations is where float32 still lets Gauss-Seidel converge
+  // this mesh (64 x 100 is 2.0% off, 128 x 100 0.5%); 12 rows converge at 32 x 100.
+  Settings s;
+  s.alpha = 3, s.iterations = 100;
+  s.rows = 12, s.substeps = 32;
+  const double coarse = settledDrop(s);
+  s.rows = 24, s.substeps = 96;
+  const double fine = settledDrop(s);
+  const double reference = elastica(3);
+  INFO("tip drop " << coarse << " m at 12 rows, " << fine << " m at 24, elastica " << reference << " m");
+  CHECK(fine == Approx(reference).epsilon(0.02));
+  CHECK(std::abs(fine - reference) < 0.5 * std::abs(coarse - reference));
 }

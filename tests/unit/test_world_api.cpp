@@ -1,5 +1,6 @@
 // The World's API across several sheets and late changes: cases a review found.
 #include <catch2/catch.hpp>
+#include <map>
 
 #include "crease/grid.hpp"
 #include "crease/world.hpp"
@@ -193,4 +194,34 @@ TEST_CASE("world: a mass scale multiplies a particle's lumped mass, and unpin gi
   REQUIRE(world.unpin(id, std::span<const uint32_t>(&corner, 1)).ok());
   CHECK(world.state().particles.inverseMass(0) == own);
   CHECK(world.state().particles.inverseMass(1) > 400 * own);
+}
+
+TEST_CASE("world: a hinge beside a pinned triangle bends at half the compliance; unpinning restores it",
+          "[unit][world][bending]") {
+  World world;
+  SheetId id;
+  REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(0.1f, 5)), &id).ok());
+  const WorldState& w = world.state();
+  // Compliance by stencil (the bake may reorder the store).
+  auto byStencil = [&] {
+    std::map<std::array<uint32_t, 4>, float> out;
+    for (size_t s = 0; s < w.stencils.size(); ++s) out[w.stencils.particles[s]] = w.stencils.compliance[s];
+    return out;
+  };
+  REQUIRE(world.step(1e-3f).ok());
+  const auto free = byStencil();
+  std::vector<uint32_t> twoRows(10);
+  for (uint32_t i = 0; i < 10; ++i) twoRows[i] = i;  // rows z = 0 and z = 2.5 cm: a clamp
+  REQUIRE(world.pin(id, twoRows).ok());
+  REQUIRE(world.step(1e-3f).ok());
+  int clamped = 0;
+  for (const auto& [q, compliance] : byStencil()) {
+    const bool wingPinned = w.pinned[q[0]] && w.pinned[q[1]] && (w.pinned[q[2]] || w.pinned[q[3]]);
+    clamped += wingPinned && !(w.pinned[q[2]] && w.pinned[q[3]]);
+    CHECK(compliance == (wingPinned ? 0.5f : 1.0f) * free.at(q));
+  }
+  CHECK(clamped == 4);  // the row at 2.5 cm: four edges, each between a pinned and a free triangle
+  REQUIRE(world.unpin(id, twoRows).ok());
+  REQUIRE(world.step(1e-3f).ok());
+  CHECK(byStencil() == free);
 }
