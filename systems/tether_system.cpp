@@ -125,6 +125,12 @@ class SightLines {
     // only guards against a malformed mesh.
     for (size_t budget = 4 * triangles_.size() + 8; budget > 0; --budget) {
       if (at == to) return true;
+      for (uint32_t k = start_[at]; k < start_[at + 1]; ++k) {  // an edge of the sheet
+        const auto& t = triangles_[around_[k]];
+        if (t[0] == to || t[1] == to || t[2] == to) return true;
+      }
+      // Two particles in one place (the sides of a slit): no direction to walk in.
+      if (point_[at] == point_[to]) return false;
       // The triangle around `at` whose corner holds the direction to `to`.
       uint32_t f = kNone, a = 0, b = 0;
       for (uint32_t k = start_[at]; k < start_[at + 1] && f == kNone; ++k) {
@@ -134,7 +140,6 @@ class SightLines {
         if (orient(at, p, to) >= 0 && orient(at, to, q) >= 0) f = around_[k], a = p, b = q;
       }
       if (f == kNone) return false;  // the segment leaves the sheet at `at`
-      if (a == to || b == to) return true;
       if (orient(at, to, a) == 0) { at = a; continue; }  // along the edge to a: go on from a
       if (orient(at, to, b) == 0) { at = b; continue; }
       // Cross triangles through the edges the line separates: a to its right, b to its left.
@@ -277,27 +282,30 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
     // never shorter than it.
     std::optional<SightLines> sight;
     if (flat) sight.emplace(ps, sheet, normal);
-    // (distance, particle, pin, pivot, distance at the pivot)
-    using Entry = std::tuple<double, uint32_t, uint32_t, uint32_t, double>;
+    // (distance, particle, pin, pivot, distance at the pivot, 1 if the line from the pivot is
+    // known to stay on the sheet)
+    using Entry = std::tuple<double, uint32_t, uint32_t, uint32_t, double, uint8_t>;
     std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
     std::vector<std::array<std::pair<float, uint32_t>, 2>> label(n);
     std::vector<uint8_t> labels(n, 0);
     const auto labelled = [&](uint32_t i, uint32_t pin) {
       return labels[i] == 2 || (labels[i] == 1 && label[i][0].second == pin);
     };
-    for (const auto& [p, pin] : pins) queue.push({0.0, pin, pin, pin, 0.0});
+    for (const auto& [p, pin] : pins) queue.push({0.0, pin, pin, pin, 0.0, 1});
     while (!queue.empty()) {
-      const auto [d, i, pin, pivot, atPivot] = queue.top();
+      const auto [d, i, pin, pivot, atPivot, clear] = queue.top();
       queue.pop();
       if (labelled(i, pin)) continue;
-      if (sight && !sight->visible(pivot, i)) {
-        // The line from the pivot leaves the sheet: come from the best neighbour instead.
-        Entry best{INFINITY, i, pin, i, 0.0};
+      if (sight && !clear && !sight->visible(pivot, i)) {
+        // The line from the pivot leaves the sheet: come from the best labelled neighbour
+        // instead, over the link between them (a path along the sheet already, so it is not
+        // looked at again), with that neighbour as the pivot.
+        Entry best{INFINITY, i, pin, i, 0.0, 1};
         for (uint32_t k = start[i]; k < start[i + 1]; ++k) {
           const uint32_t j = adjacent[k].first;
           for (uint8_t l = 0; l < labels[j]; ++l)
             if (label[j][l].second == pin && label[j][l].first + adjacent[k].second < std::get<0>(best))
-              best = {label[j][l].first + adjacent[k].second, i, pin, j, label[j][l].first};
+              best = {label[j][l].first + adjacent[k].second, i, pin, j, label[j][l].first, 1};
         }
         if (std::get<0>(best) < INFINITY) queue.push(best);
         continue;
@@ -307,9 +315,9 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
         const uint32_t j = adjacent[k].first;
         if (labelled(j, pin)) continue;
         if (sight)
-          queue.push({atPivot + (x(j) - x(pivot)).norm(), j, pin, pivot, atPivot});
+          queue.push({atPivot + (x(j) - x(pivot)).norm(), j, pin, pivot, atPivot, 0});
         else
-          queue.push({d + adjacent[k].second, j, pin, i, d});
+          queue.push({d + adjacent[k].second, j, pin, i, d, 1});
       }
     }
     for (uint32_t i = 0; i < n; ++i)

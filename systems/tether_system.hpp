@@ -75,7 +75,8 @@ struct TetherSheet {
 //   pair of triangles), found by a Dijkstra search from every pin at once that keeps the two
 //   nearest pins per particle. A path on the sheet is never shorter than the geodesic. On a
 //   flat sheet, paths also run straight wherever the line stays on the sheet (any-angle
-//   search), so they turn only at the outline's corners and come out at the geodesic. On a
+//   search), so they turn mostly at the outline's corners: at the geodesic on an L, up to
+//   about 5% longer around holes. On a
 //   curved one they keep to edges and hinges: on a regular grid at most 8.2% longer (the
 //   widest gap between the directions those offer is 45 degrees), so its tethers are that
 //   much looser.

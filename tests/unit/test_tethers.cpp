@@ -114,3 +114,55 @@ TEST_CASE("tethers: across a notch they follow the sheet, never the straight lin
     }
   }
 }
+
+TEST_CASE("tethers: across a slit they go round its tip, and a tilted L builds", "[unit][tethers]") {
+  // 2 x 2 cells of 10 cm with a slit along z = 10 cm from the edge x = 20 cm to the centre
+  // (vertex 4, the tip); vertex 9 is a second vertex at (20, 10) cm, below the slit. Pinned at
+  // (20, 20) cm. Both sides of the slit in one place once made the line of sight walk at
+  // random (a tether cut across the slit) or the search loop forever.
+  {
+    World world;
+    SheetDesc desc;
+    SheetId id;
+    const float at[10][2] = {{.2f, 0}, {.1f, 0}, {0, 0}, {.2f, .1f}, {.1f, .1f}, {0, .1f}, {.2f, .2f}, {.1f, .2f}, {0, .2f}, {.2f, .1f}};
+    for (const auto& p : at) desc.positions.push_back(Vec3{p[0], 0, p[1]});
+    desc.triangles = {{4, 5, 8}, {1, 2, 5}, {0, 4, 9}, {1, 5, 4}, {4, 8, 7}, {3, 4, 7}, {0, 1, 4}, {3, 7, 6}};
+    REQUIRE(world.addSheet(desc, &id).ok());
+    const uint32_t pin = 6;
+    REQUIRE(world.pin(id, std::span<const uint32_t>(&pin, 1)).ok());
+    REQUIRE(world.step(1e-3f).ok());
+    const WorldState& w = world.state();
+    const Vec3f tip = w.particles.rest[w.sheets[0].particleBegin + w.sheets[0].slot(4)];
+    const Vec3f pinned = w.particles.rest[w.sheets[0].particleBegin + w.sheets[0].slot(6)];
+    for (size_t t = 0; t < w.tethers.size(); ++t) {
+      const Vec3f x = w.particles.rest[w.tethers.particle[t]];
+      // Below the slit (z < 10 cm, or on its lower side) the way runs round the tip.
+      const bool below = x.z() < 0.1f - 1e-6f || w.tethers.particle[t] == w.sheets[0].particleBegin + w.sheets[0].slot(9);
+      const float along = below ? (pinned - tip).norm() + (x - tip).norm() : (x - pinned).norm();
+      INFO("particle at (" << x.x() << ", " << x.z() << "): tether " << w.tethers.length[t][0] << " m, along " << along);
+      CHECK(w.tethers.length[t][0] >= along * (1 - 1e-5f));
+    }
+  }
+  // An L of five 10 cm cells in a tilted plane: a hinge shortcut grazing the inner corner is a
+  // link the line of sight refuses, which once sent the search round in a loop.
+  World world;
+  SheetDesc desc;
+  SheetId id;
+  desc.positions = {{0, 0, 0},
+                    {0.0877920166f, 0.0417383723f, 0.0234621037f},
+                    {0.0199330822f, -0.0764129013f, 0.0613493398f},
+                    {0.107725099f, -0.0346745253f, 0.0848114416f},
+                    {0.175584033f, 0.0834767446f, 0.0469242074f},
+                    {0.195517108f, 0.00706384657f, 0.108273551f},
+                    {0.263376057f, 0.125215128f, 0.0703863129f},
+                    {0.283309132f, 0.0488022231f, 0.131735653f},
+                    {0.0398661643f, -0.152825803f, 0.12269868f},
+                    {0.127658173f, -0.111087427f, 0.146160781f},
+                    {0.215450197f, -0.0693490505f, 0.169622883f}};
+  desc.triangles = {{0, 1, 2}, {1, 3, 2}, {1, 4, 3}, {4, 5, 3}, {4, 6, 7}, {4, 7, 5}, {2, 3, 8}, {3, 9, 8}, {3, 5, 10}, {3, 10, 9}};
+  REQUIRE(world.addSheet(desc, &id).ok());
+  const uint32_t pin = 2;
+  REQUIRE(world.pin(id, std::span<const uint32_t>(&pin, 1)).ok());
+  REQUIRE(world.step(1e-3f).ok());
+  CHECK(world.state().tethers.size() == 10);
+}
