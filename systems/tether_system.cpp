@@ -277,9 +277,9 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
     // flat sheet a path also goes straight from the last corner it turned at (its pivot) to
     // the next particle wherever that line stays on the sheet (Lazy Theta*, Nash, Koenig and
     // Tovey 2010: the line is assumed clear when pushed and checked when popped, one walk per
-    // particle and pin). Paths then turn only where the outline makes them, and come out at
-    // the geodesic instead of up to 8.2% longer. Every path is still one along the sheet, so
-    // never shorter than it.
+    // particle and pin). Paths then turn mostly where the outline makes them: within 0.01% of
+    // the geodesic on an L, up to about 5% longer around holes, where edges and hinges alone
+    // leave up to 8.2%. Every path is still one along the sheet, so never shorter than it.
     std::optional<SightLines> sight;
     if (flat) sight.emplace(ps, sheet, normal);
     // (distance, particle, pin, pivot, distance at the pivot, 1 if the line from the pivot is
