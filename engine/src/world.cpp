@@ -173,6 +173,13 @@ static void appendShifted(std::vector<std::array<uint32_t, N>>& store, std::vect
     store.insert(store.end(), local.begin(), local.end());
 }
 
+// The index of the sheet that owns particle i.
+static uint32_t sheetOfParticle(const WorldState& w, uint32_t i) {
+  for (uint32_t k = 0; k < w.sheets.size(); ++k)
+    if (i >= w.sheets[k].particleBegin && i < w.sheets[k].particleBegin + w.sheets[k].particleCount) return k;
+  return uint32_t(-1);
+}
+
 // Rest state of stencil s from the rest positions (DESIGN 1.4): k_p is the rest mesh's own
 // curvature and r_p its bending vector in its bisector frame (both zero on a flat sheet).
 // Creates the rest-state arrays on first use; sheet = -1 means the stencil's sheet is the one
@@ -180,9 +187,7 @@ static void appendShifted(std::vector<std::array<uint32_t, N>>& store, std::vect
 static void addRestState(WorldState& w, size_t s, uint32_t sheet) {
   StencilStore& ss = w.stencils;
   const auto& q = ss.particles[s];
-  if (sheet == uint32_t(-1))
-    for (uint32_t k = 0; k < w.sheets.size(); ++k)
-      if (q[0] >= w.sheets[k].particleBegin && q[0] < w.sheets[k].particleBegin + w.sheets[k].particleCount) sheet = k;
+  if (sheet == uint32_t(-1)) sheet = sheetOfParticle(w, q[0]);
   const Vec3d x0 = w.particles.rest[q[0]].cast<double>(), x1 = w.particles.rest[q[1]].cast<double>();
   const Vec3d x2 = w.particles.rest[q[2]].cast<double>(), x3 = w.particles.rest[q[3]].cast<double>();
   const BendingRest<double> r = bendingRest<double>(x0, x1, x2, x3);
@@ -705,12 +710,10 @@ static void setBendingCompliance(WorldState& w) {
   const auto& pinned = w.pinned;
   for (size_t s = 0; s < ss.size(); ++s) {
     const auto& q = ss.particles[s];
-    const SheetRecord* sheet = nullptr;
-    for (const SheetRecord& r : w.sheets)
-      if (q[0] >= r.particleBegin && q[0] < r.particleBegin + r.particleCount) sheet = &r;
+    const SheetRecord& sheet = w.sheets[ss.hasRestState() ? ss.sheet[s] : sheetOfParticle(w, q[0])];
     const auto rest = [&](uint32_t i) { return w.particles.rest[i].cast<double>().eval(); };
     const double areaSum = stencilAreaSum<double>(rest(q[0]), rest(q[1]), rest(q[2]), rest(q[3]));
-    float base = float(areaSum / double(sheet->material.bendingStiffness));
+    float base = float(areaSum / double(sheet.material.bendingStiffness));
     if (pinned[q[0]] && pinned[q[1]] && (pinned[q[2]] || pinned[q[3]])) base *= 0.5f;
     if (!ss.hasRestState()) {
       ss.compliance[s] = base;
