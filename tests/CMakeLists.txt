@@ -23,6 +23,10 @@ add_test(NAME "example: tools/examples/embed runs a host loop on the host's aren
 add_test(NAME "accuracy: tools/accuracy_speed --quick writes its CSV with a number in every row"
   COMMAND ${PROJECT_SOURCE_DIR}/tools/accuracy_speed --quick --out ${PROJECT_BINARY_DIR}/accuracy-quick
     --bin ${PROJECT_BINARY_DIR}/bin)
+# The defaults (the engine's, asked through `crease run`) lie on the front of the committed sweep.
+add_test(NAME "accuracy: the defaults lie on the Pareto front of the committed sweep (tools/accuracy_chart --check)"
+  COMMAND ${PROJECT_SOURCE_DIR}/tools/accuracy_chart --check ${PROJECT_SOURCE_DIR}/benchmarks/results
+    ${PROJECT_BINARY_DIR}/bin)
 foreach(mode install subdirectory)
   add_test(NAME "package: a host project builds and runs against crease (${mode})"
     COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DBUILD=${PROJECT_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}

@@ -46,7 +46,7 @@ struct Material {
 
 struct SolverSettings {
   int substeps = 1;                  // >= 1
-  int iterations = 5;                // >= 1
+  int iterations = 2;                // >= 1; on the accuracy chart's front (README "Defaults")
   SolverMethod method = SolverMethod::kColoredGaussSeidel;
   float damping = 0.0f;              // velocity damping rate, 1/s, >= 0
   float relaxation = 1.5f;           // Jacobi's relaxation factor omega, in (0, 2)
