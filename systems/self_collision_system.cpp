@@ -148,7 +148,6 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
     if (!std::isfinite(cell) || !(cell > 0.0f)) return;
     const SweptHash hash(std::move(lo), std::move(hi), cell);
     for (uint32_t v = mesh.begin; v < mesh.end; ++v) {
-      if (ps.inverseMass(v) == 0.0f) continue;  // a pinned or driven vertex is not pushed
       Vec3f vlo, vhi;
       sweptBox(std::array<uint32_t, 1>{v}, vlo, vhi, 0.0f);
       hash.query(vlo, vhi, candidates);
@@ -157,6 +156,11 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         const auto& t = mesh.triangles[f];
         if (t[0] == v || t[1] == v || t[2] == v) continue;
         if (mesh.adjacent(v, t[0]) || mesh.adjacent(v, t[1]) || mesh.adjacent(v, t[2])) continue;
+        // A pinned or driven vertex is not pushed, but it pushes the triangle: skipping it let
+        // the seed's pinned corner pass through the layer dragged past it.
+        if (ps.inverseMass(v) == 0.0f && ps.inverseMass(t[0]) == 0.0f && ps.inverseMass(t[1]) == 0.0f &&
+            ps.inverseMass(t[2]) == 0.0f)
+          continue;
         const Vec3f a = ps.position[t[0]], b = ps.position[t[1]], c = ps.position[t[2]];
         const Vec3f n = (b - a).cross(c - a);
         if (!(n.squaredNorm() > 0.0f)) continue;
@@ -165,16 +169,20 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         const Vec3f gap = x - (w[0] * a + w[1] * b + w[2] * c);
         const float distance = gap.norm();
         if (!(distance <= reach)) continue;  // also drops a NaN from a degenerate triangle
-        // A vertex on the surface takes the triangle's normal, on the side it comes from.
+        // The side of the triangle's plane the vertex starts on; one on the plane comes from
+        // where it moves away from.
         const float side = n.dot(gap) != 0.0f ? (n.dot(gap) > 0 ? 1.0f : -1.0f) : (n.dot(Vec3f(ps.p(v)) - x) <= 0 ? 1.0f : -1.0f);
-        const Vec3f direction = distance > 1e-3f * thickness ? Vec3f(gap / distance) : Vec3f(side * n.normalized());
         // A pair that starts closer than t_c separates at kMaxSeparationSpeed at most: all at
         // once it would leave at (t_c - d) / h, energy the scene never had (a bending-only
         // sheet squeezed in its plane reached 9 m/s in the random scenes). Slower than 0.2 m/s
         // and the seed's pressed corner stays tangled after its handles let go (5 cm/s left
-        // two edges 27% stretched there).
-        const float target = std::min(thickness, distance + kMaxSeparationSpeed * h);
-        contacts.push_back({{v, t[0], t[1], t[2]}, {1.0f, -w[0], -w[1], -w[2]}, direction, target, friction});
+        // two edges 27% stretched there). The speed is along the face's normal: beside the
+        // triangle, the distance to its edge grows by the height's share of it (at least: the
+        // distance is convex), so the vertex is not also pushed sideways.
+        const Vec3f faceNormal = side * n.normalized();
+        const float heightShare = distance > 0.0f ? faceNormal.dot(gap) / distance : 1.0f;
+        const float target = std::min(thickness, distance + kMaxSeparationSpeed * h * heightShare);
+        contacts.push_back({{v, t[0], t[1], t[2]}, faceNormal, target, friction});
       }
     }
   }
@@ -183,33 +191,45 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
 void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts) {
   // Moves the contact's particles so their weighted sum (the vertex relative to its point on
   // the triangle) changes by `relative`.
-  auto shift = [&](const SelfContact& c, float denom, const Vec3f& relative) {
+  auto shift = [&](const SelfContact& c, const std::array<float, 4>& weights, float denom, const Vec3f& relative) {
     for (int k = 0; k < 4; ++k) {
       const float w = ps.inverseMass(c.particles[k]);
-      if (w != 0.0f) ps.p(c.particles[k]) += (w * c.weights[k] / denom) * relative;
+      if (w != 0.0f) ps.p(c.particles[k]) += (w * weights[k] / denom) * relative;
     }
   };
   for (SelfContact& c : contacts) {
-    Vec3f sum = Vec3f::Zero();
+    const Vec3f v = ps.p(c.particles[0]), a = ps.p(c.particles[1]), b = ps.p(c.particles[2]), t = ps.p(c.particles[3]);
+    // The closest point is taken anew at every projection. Over or under the triangle the
+    // vertex keeps its height above the face, measured along the face's normal at the start
+    // (a normal taken now would be tilted by the contacts just solved, and push sideways).
+    // Beside the triangle it keeps its distance from the nearest edge, as long as it is on its
+    // own side; past the plane there it is the neighbouring triangle's to push back. With the
+    // start's closest point and direction throughout, a vertex sliding past an edge met the
+    // edge's tangent plane, a wall the rounded edge does not have: it held a layer on a
+    // 35 degree slope at friction 0.5.
+    const std::array<float, 3> q = closestPointOnTriangle(v, a, b, t);
+    const std::array<float, 4> weights = {1.0f, -q[0], -q[1], -q[2]};
+    const Vec3f gap = v - (q[0] * a + q[1] * b + q[2] * t);
+    const float height = c.faceNormal.dot(gap), distance = gap.norm();
+    const bool overFace = q[0] > 0.0f && q[1] > 0.0f && q[2] > 0.0f;
+    if (!overFace && !(height > 0.0f && distance > 0.0f)) continue;
+    const Vec3f normal = overFace ? c.faceNormal : Vec3f(gap / distance);
     float denom = 0.0f;
-    for (int k = 0; k < 4; ++k) {
-      sum += c.weights[k] * Vec3f(ps.p(c.particles[k]));
-      denom += c.weights[k] * c.weights[k] * ps.inverseMass(c.particles[k]);
-    }
+    for (int k = 0; k < 4; ++k) denom += weights[k] * weights[k] * ps.inverseMass(c.particles[k]);
     if (!(denom > 0.0f)) continue;
-    const float violation = c.normal.dot(sum) - c.thickness;
+    const float violation = (overFace ? height : distance) - c.thickness;
     if (violation < 0.0f) {
-      shift(c, denom, -violation * c.normal);
+      shift(c, weights, denom, -violation * normal);
       c.normalShift -= violation;
     }
     if (c.normalShift <= 0.0f || c.friction == 0.0f) continue;
     Vec3f slip = Vec3f::Zero();  // relative motion over the substep
-    for (int k = 0; k < 4; ++k) slip += c.weights[k] * (Vec3f(ps.p(c.particles[k])) - ps.position[c.particles[k]]);
-    const Vec3f free = slip - c.normal.dot(slip) * c.normal - c.frictionShift;
+    for (int k = 0; k < 4; ++k) slip += weights[k] * (Vec3f(ps.p(c.particles[k])) - ps.position[c.particles[k]]);
+    const Vec3f free = slip - normal.dot(slip) * normal - c.frictionShift;
     const float length = free.norm();
     const float limit = c.friction * c.normalShift;
     const Vec3f total = length <= limit ? Vec3f(-free) : Vec3f(-free * (limit / length));
-    shift(c, denom, total - c.frictionShift);
+    shift(c, weights, denom, total - c.frictionShift);
     c.frictionShift = total;
   }
 }

@@ -1,15 +1,18 @@
 #pragma once
 // Self-collision (DESIGN 1.5): a vertex v and a triangle (a, b, c) of the same sheet that may
-// come closer than the collision thickness t_c during the substep become the inequality
-//   C = n . (sum_i w_i p_i) - t_c >= 0,   w = (1, -b0, -b1, -b2),
-// with q = b0 a + b1 b + b2 c the triangle's point closest to the vertex and n the unit
-// direction from q to the vertex, all taken at the start of the substep: the vertex stays on
-// the side it started on, pushed back, never through. (The form also fits edge-edge pairs,
-// weights (1 - s, s, t - 1, -t); they were built and measured: on the seed at 11 x 11 and
-// 41 x 41 they removed no intersection and cost 5x the step, so they are not in.)
-// The constraint is linear (gradient w_i n), the push is along the line between the closest
-// points and the weights sum to zero, so linear and angular momentum are conserved. Projected as a hard XPBD constraint in the
-// Gauss-Seidel sweep, serially in a fixed order. Pairs that share a vertex, or whose vertices
+// come closer than the collision thickness t_c during the substep become an inequality
+// between v and q = b0 a + b1 b + b2 c, the triangle's point closest to the vertex, with
+// weights w = (1, -b0, -b1, -b2) on (v, a, b, c). The closest point is found anew at every
+// projection. Over (or under) the face the vertex keeps its height n . (v - q) >= t_c, with n
+// the face's unit normal at the start of the substep on the side the vertex started on: it
+// stays on that side, pushed back, never through. Beside the face it keeps its distance
+// |v - q| >= t_c from the nearest edge, pushed along v - q, while on its own side of the
+// plane (past it, the neighbouring triangle's face pushes it back). (The form also fits
+// edge-edge pairs, weights (1 - s, s, t - 1, -t); they were built and measured: on the seed
+// at 11 x 11 and 41 x 41 they removed no intersection and cost 5x the step, so they are not in.)
+// The weights sum to zero, so linear momentum is conserved. Projected as a hard XPBD
+// constraint in the Gauss-Seidel sweep, serially in a fixed order. A pinned or driven vertex
+// is not moved, but it pushes the triangle. Pairs that share a vertex, or whose vertices
 // are neighbours, are skipped: across a crease folded tighter than t_c they are closer than
 // t_c by construction, and pushing them apart would only fight the fold.
 // Candidates come from a spatial hash of swept boxes, bucketed by a counting sort (O(n) time
@@ -24,10 +27,9 @@
 namespace crease {
 
 struct SelfContact {
-  std::array<uint32_t, 4> particles;
-  std::array<float, 4> weights;  // sum to zero
-  Vec3f normal;                  // unit, from the second closest point to the first
-  float thickness;               // the gap it keeps, m: t_c, or less while a close pair separates
+  std::array<uint32_t, 4> particles;  // the vertex, then the triangle
+  Vec3f faceNormal;                   // unit, the triangle's at the substep's start, towards the vertex's side
+  float thickness;                    // the gap it keeps, m: t_c, or less while a close pair separates
   float friction;                // Coulomb coefficient between the layers
   float normalShift = 0;         // relative normal correction so far this substep, m
   Vec3f frictionShift = Vec3f::Zero();  // relative tangential correction by friction so far, m

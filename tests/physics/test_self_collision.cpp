@@ -15,6 +15,46 @@ TEST_CASE("self-collision: a sheet folded flat by handles and pressed never inte
   CHECK(*m.foldAngleDeg >= 150.0);  // plastic: it stays folded
 }
 
+TEST_CASE("self-collision: the seed experiment never intersects itself", "[physics][collision][seed]") {
+  // Its pinned corner used to pass through the layer the carried corner drags past it (2 pairs).
+  const Metrics m = test::runSceneFile("seed_fold.json");
+  REQUIRE(m.finite);
+  CHECK(m.maxSelfIntersections == 0);
+}
+
+TEST_CASE("self-collision: pinned vertices hold up the sheet that falls onto them", "[physics][collision]") {
+  // One mesh: a free 3 cm square 1 cm above the apexes of three pinned upright triangles. An
+  // apex, not pushed itself, must push the square's triangles; the square's own vertices stay
+  // 5 mm from the uprights' planes (t_c 3 mm), so nothing else stops the square.
+  SheetDesc s = test::gridSheet(test::squareGrid(0.03f, 4, {0, 0.02f, 0}), kSystemStretch | kSystemBend | kSystemSelfCollision);
+  const uint32_t n = uint32_t(s.positions.size());
+  std::vector<uint32_t> uprights;
+  for (const auto& [x, z] : {std::pair{0.005f, 0.005f}, {0.025f, 0.005f}, {0.015f, 0.025f}}) {
+    const uint32_t a = uint32_t(s.positions.size());
+    s.positions.push_back({x - 0.004f, 0.0f, z});
+    s.positions.push_back({x + 0.004f, 0.0f, z});
+    s.positions.push_back({x, 0.01f, z});
+    s.triangles.push_back({a, a + 1, a + 2});
+    uprights.insert(uprights.end(), {a, a + 1, a + 2});
+  }
+  s.material.collisionThickness = 0.003f;
+  World world;
+  SheetId id;
+  REQUIRE(world.addSheet(s, &id).ok());
+  REQUIRE(world.pin(id, uprights).ok());
+  int64_t crossings = 0;
+  for (int k = 0; k < 9; ++k) {  // 0.15 s: in free fall the square would be 9 cm below the apexes
+    REQUIRE(world.step(1.0f / 60.0f).ok());
+    crossings = std::max(crossings, world.selfIntersections(id));
+  }
+  std::vector<Vec3> x(world.particleCount(id));
+  world.copyPositions(id, x);
+  float highest = -1;
+  for (uint32_t i = 0; i < n; ++i) highest = std::max(highest, x[i].y);
+  CHECK(crossings == 0);
+  CHECK(highest > 0.01f);  // resting on the apexes (it slides off them later: a floppy sheet drapes)
+}
+
 TEST_CASE("self-collision: off costs nothing (no pass runs), on runs once a substep", "[physics][collision]") {
   auto passes = [](const char* name, std::vector<std::string> overrides) {
     overrides.push_back("duration=0.2");
