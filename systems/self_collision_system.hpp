@@ -11,7 +11,8 @@
 // edge-edge pairs, weights (1 - s, s, t - 1, -t); they were built and measured: on the seed
 // at 11 x 11 and 41 x 41 they removed no intersection and cost 5x the step, so they are not in.)
 // The weights sum to zero, so linear momentum is conserved. Projected as a hard XPBD
-// constraint in the Gauss-Seidel sweep, serially in a fixed order. A pinned or driven vertex
+// constraint in the Gauss-Seidel sweep, serially in a fixed order (colouring the contacts
+// every substep was measured slower on the crumple: the README's Collision section). A pinned or driven vertex
 // is not moved, but it pushes the triangle. Pairs that share a vertex, or whose vertices
 // are neighbours, are skipped: across a crease folded tighter than t_c they are closer than
 // t_c by construction, and pushing them apart would only fight the fold.
