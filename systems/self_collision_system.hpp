@@ -12,10 +12,11 @@
 // at 11 x 11 and 41 x 41 they removed no intersection and cost 5x the step, so they are not in.)
 // The weights sum to zero, so linear momentum is conserved. Projected as a hard XPBD
 // constraint in the Gauss-Seidel sweep, serially in a fixed order (colouring the contacts
-// every substep was measured slower on the crumple: the README's Collision section). A pinned or driven vertex
-// is not moved, but it pushes the triangle. Pairs that share a vertex, or whose vertices
-// are neighbours, are skipped: across a crease folded tighter than t_c they are closer than
-// t_c by construction, and pushing them apart would only fight the fold.
+// every substep was measured slower on the crumple: the README's Collision section). A
+// pinned or driven vertex is not moved, but it pushes the triangle. Pairs that share a
+// vertex, or whose vertices are neighbours, are skipped: across a crease folded tighter than
+// t_c they are closer than t_c by construction, and pushing them apart would only fight the
+// fold.
 // Candidates come from a spatial hash of swept boxes, bucketed by a counting sort (O(n) time
 // and memory), rebuilt every substep.
 #include <array>
@@ -31,8 +32,8 @@ struct SelfContact {
   std::array<uint32_t, 4> particles;  // the vertex, then the triangle
   Vec3f faceNormal;                   // unit, the triangle's at the substep's start, towards the vertex's side
   float thickness;                    // the gap it keeps, m: t_c, or less while a close pair separates
-  float friction;                // Coulomb coefficient between the layers
-  float normalShift = 0;         // relative normal correction so far this substep, m
+  float friction;                     // Coulomb coefficient between the layers
+  float normalShift = 0;              // relative normal correction so far this substep, m
   Vec3f frictionShift = Vec3f::Zero();  // relative tangential correction by friction so far, m
 };
 
