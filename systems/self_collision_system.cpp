@@ -178,11 +178,13 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         // and the seed's pressed corner stays tangled after its handles let go (5 cm/s left
         // two edges 27% stretched there). The speed is along the face's normal: beside the
         // triangle, the distance to its edge grows by the height's share of it (at least: the
-        // distance is convex), so the vertex is not also pushed sideways.
+        // distance is convex), so the vertex is not also pushed sideways. A vertex in the
+        // triangle's plane has no share: it keeps the distance it starts with.
         const Vec3f faceNormal = side * n.normalized();
         const float heightShare = distance > 0.0f ? faceNormal.dot(gap) / distance : 1.0f;
         const float target = std::min(thickness, distance + kMaxSeparationSpeed * h * heightShare);
-        contacts.push_back({{v, t[0], t[1], t[2]}, faceNormal, target, friction});
+        const bool startsOverFace = w[0] > 0.0f && w[1] > 0.0f && w[2] > 0.0f;
+        contacts.push_back({{v, t[0], t[1], t[2]}, faceNormal, target, friction, startsOverFace});
       }
     }
   }
@@ -199,11 +201,15 @@ void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts) {
   };
   for (SelfContact& c : contacts) {
     const Vec3f v = ps.p(c.particles[0]), a = ps.p(c.particles[1]), b = ps.p(c.particles[2]), t = ps.p(c.particles[3]);
+    // A triangle flattened by the solve has no closest point to speak of (its barycentrics
+    // blow up); the next substep takes it up again.
+    if (!((b - a).cross(t - a).squaredNorm() > 1e-12f * (b - a).squaredNorm() * (t - a).squaredNorm())) continue;
     // The closest point is taken anew at every projection. Over or under the triangle the
     // vertex keeps its height above the face, measured along the face's normal at the start
     // (a normal taken now would be tilted by the contacts just solved, and push sideways).
     // Beside the triangle it keeps its distance from the nearest edge, as long as it is on its
-    // own side; past the plane there it is the neighbouring triangle's to push back. With the
+    // own side; past the plane there it is the neighbouring triangle's to push back, unless it
+    // started over this face (at the sheet's border there is no neighbour). With the
     // start's closest point and direction throughout, a vertex sliding past an edge met the
     // edge's tangent plane, a wall the rounded edge does not have: it held a layer on a
     // 35 degree slope at friction 0.5.
@@ -211,8 +217,9 @@ void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts) {
     const std::array<float, 4> weights = {1.0f, -q[0], -q[1], -q[2]};
     const Vec3f gap = v - (q[0] * a + q[1] * b + q[2] * t);
     const float height = c.faceNormal.dot(gap), distance = gap.norm();
-    const bool overFace = q[0] > 0.0f && q[1] > 0.0f && q[2] > 0.0f;
-    if (!overFace && !(height > 0.0f && distance > 0.0f)) continue;
+    const bool onItsSide = height > 0.0f && distance > 0.0f;
+    const bool overFace = (q[0] > 0.0f && q[1] > 0.0f && q[2] > 0.0f) || (c.startsOverFace && !onItsSide);
+    if (!overFace && !onItsSide) continue;
     const Vec3f normal = overFace ? c.faceNormal : Vec3f(gap / distance);
     float denom = 0.0f;
     for (int k = 0; k < 4; ++k) denom += weights[k] * weights[k] * ps.inverseMass(c.particles[k]);
@@ -225,6 +232,9 @@ void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts) {
     if (c.normalShift <= 0.0f || c.friction == 0.0f) continue;
     Vec3f slip = Vec3f::Zero();  // relative motion over the substep
     for (int k = 0; k < 4; ++k) slip += weights[k] * (Vec3f(ps.p(c.particles[k])) - ps.position[c.particles[k]]);
+    // The total so far, in the tangent plane of the normal now (a contact that moved from the
+    // face to an edge turned its normal): friction never pushes along the normal.
+    c.frictionShift -= normal.dot(c.frictionShift) * normal;
     const Vec3f free = slip - normal.dot(slip) * normal - c.frictionShift;
     const float length = free.norm();
     const float limit = c.friction * c.normalShift;

@@ -7,16 +7,19 @@
 // the face's unit normal at the start of the substep on the side the vertex started on: it
 // stays on that side, pushed back, never through. Beside the face it keeps its distance
 // |v - q| >= t_c from the nearest edge, pushed along v - q, while on its own side of the
-// plane (past it, the neighbouring triangle's face pushes it back). (The form also fits
-// edge-edge pairs, weights (1 - s, s, t - 1, -t); they were built and measured: on the seed
-// at 11 x 11 and 41 x 41 they removed no intersection and cost 5x the step, so they are not in.)
-// The weights sum to zero, so linear momentum is conserved. Projected as a hard XPBD
-// constraint in the Gauss-Seidel sweep, serially in a fixed order (colouring the contacts
-// every substep was measured slower on the crumple: the README's Collision section). A
-// pinned or driven vertex is not moved, but it pushes the triangle. Pairs that share a
-// vertex, or whose vertices are neighbours, are skipped: across a crease folded tighter than
-// t_c they are closer than t_c by construction, and pushing them apart would only fight the
-// fold.
+// plane; past it, the neighbouring triangle's face pushes it back, or this face's normal if
+// the vertex started over this face. (A pair that starts closer than t_c keeps a smaller gap
+// for a while: kMaxSeparationSpeed.) The form also fits edge-edge pairs, weights
+// (1 - s, s, t - 1, -t); they were built and measured, with the contacts of an earlier
+// session: on the seed at 11 x 11 and 41 x 41 they removed no intersection and cost 5x the
+// step, so they are not in.
+// The weights sum to zero, so between free particles linear momentum is conserved (a pinned
+// or driven one takes what it is given). Projected as a hard XPBD constraint in the
+// Gauss-Seidel sweep, serially in a fixed order (colouring the contacts every substep was
+// measured slower on the crumple: the README's Collision section). A pinned or driven vertex
+// is not moved, but it pushes the triangle. Pairs that share a vertex, or whose vertices are
+// neighbours, are skipped: across a crease folded tighter than t_c they are closer than t_c
+// by construction, and pushing them apart would only fight the fold.
 // Candidates come from a spatial hash of swept boxes, bucketed by a counting sort (O(n) time
 // and memory), rebuilt every substep.
 #include <array>
@@ -33,6 +36,7 @@ struct SelfContact {
   Vec3f faceNormal;                   // unit, the triangle's at the substep's start, towards the vertex's side
   float thickness;                    // the gap it keeps, m: t_c, or less while a close pair separates
   float friction;                     // Coulomb coefficient between the layers
+  bool startsOverFace;                // its closest point was inside the face at the substep's start
   float normalShift = 0;              // relative normal correction so far this substep, m
   Vec3f frictionShift = Vec3f::Zero();  // relative tangential correction by friction so far, m
 };
