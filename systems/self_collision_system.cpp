@@ -157,7 +157,7 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         if (t[0] == v || t[1] == v || t[2] == v) continue;
         if (mesh.adjacent(v, t[0]) || mesh.adjacent(v, t[1]) || mesh.adjacent(v, t[2])) continue;
         // A pinned or driven vertex is not pushed, but it pushes the triangle: skipping it let
-        // the seed's pinned corner pass through the layer dragged past it.
+        // the seed's handle-held corner pass through the layer dragged past it.
         if (ps.inverseMass(v) == 0.0f && ps.inverseMass(t[0]) == 0.0f && ps.inverseMass(t[1]) == 0.0f &&
             ps.inverseMass(t[2]) == 0.0f)
           continue;

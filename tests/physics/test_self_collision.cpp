@@ -16,7 +16,7 @@ TEST_CASE("self-collision: a sheet folded flat by handles and pressed never inte
 }
 
 TEST_CASE("self-collision: the seed experiment never intersects itself", "[physics][collision][seed]") {
-  // Its pinned corner used to pass through the layer the carried corner drags past it (2 pairs).
+  // Its handle-held corner used to pass through the layer the carried corner drags past it (2 pairs).
   const Metrics m = test::runSceneFile("seed_fold.json");
   REQUIRE(m.finite);
   CHECK(m.maxSelfIntersections == 0);
