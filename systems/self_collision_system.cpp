@@ -38,6 +38,9 @@ std::array<float, 3> closestPointOnTriangle(const Vec3f& p, const Vec3f& a, cons
   return {1 - v - w, v, w};
 }
 
+// A closest point strictly inside the face, not on an edge or a corner.
+bool insideFace(const std::array<float, 3>& q) { return q[0] > 0.0f && q[1] > 0.0f && q[2] > 0.0f; }
+
 // A spatial hash (Teschner et al. 2003) of primitives' boxes in a power-of-two table,
 // bucketed by a counting sort; a bucket shared by two cells only adds candidates.
 class SweptHash {
@@ -183,8 +186,7 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
         const Vec3f faceNormal = side * n.normalized();
         const float heightShare = distance > 0.0f ? faceNormal.dot(gap) / distance : 1.0f;
         const float target = std::min(thickness, distance + kMaxSeparationSpeed * h * heightShare);
-        const bool startsOverFace = w[0] > 0.0f && w[1] > 0.0f && w[2] > 0.0f;
-        contacts.push_back({{v, t[0], t[1], t[2]}, faceNormal, target, friction, startsOverFace});
+        contacts.push_back({{v, t[0], t[1], t[2]}, faceNormal, target, friction, insideFace(w)});
       }
     }
   }
@@ -204,21 +206,15 @@ void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts) {
     // A triangle flattened by the solve has no closest point to speak of (its barycentrics
     // blow up); the next substep takes it up again.
     if (!((b - a).cross(t - a).squaredNorm() > 1e-12f * (b - a).squaredNorm() * (t - a).squaredNorm())) continue;
-    // The closest point is taken anew at every projection. Over or under the triangle the
-    // vertex keeps its height above the face, measured along the face's normal at the start
-    // (a normal taken now would be tilted by the contacts just solved, and push sideways).
-    // Beside the triangle it keeps its distance from the nearest edge, as long as it is on its
-    // own side; past the plane there it is the neighbouring triangle's to push back, unless it
-    // started over this face (at the sheet's border there is no neighbour). With the
-    // start's closest point and direction throughout, a vertex sliding past an edge met the
-    // edge's tangent plane, a wall the rounded edge does not have: it held a layer on a
-    // 35 degree slope at friction 0.5.
+    // The closest point anew at every projection, the rules the header gives. The height is
+    // along the start's face normal: a normal taken now would be tilted by the contacts just
+    // solved, and push sideways.
     const std::array<float, 3> q = closestPointOnTriangle(v, a, b, t);
     const std::array<float, 4> weights = {1.0f, -q[0], -q[1], -q[2]};
     const Vec3f gap = v - (q[0] * a + q[1] * b + q[2] * t);
     const float height = c.faceNormal.dot(gap), distance = gap.norm();
     const bool onItsSide = height > 0.0f && distance > 0.0f;
-    const bool overFace = (q[0] > 0.0f && q[1] > 0.0f && q[2] > 0.0f) || (c.startsOverFace && !onItsSide);
+    const bool overFace = insideFace(q) || (c.startsOverFace && !onItsSide);
     if (!overFace && !onItsSide) continue;
     const Vec3f normal = overFace ? c.faceNormal : Vec3f(gap / distance);
     float denom = 0.0f;
