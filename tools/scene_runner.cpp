@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <sstream>
 
 #include "tools/render.hpp"
@@ -108,6 +109,8 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     const auto t1 = std::chrono::steady_clock::now();
     stepMs.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     selfMs.push_back(world.lastStepProfile().selfCollisionMs);
+    m.meanSubsteps += world.lastStepProfile().substeps;
+    m.maxSubsteps = std::max(m.maxSubsteps, world.lastStepProfile().substeps);
     m.steps = k + 1;
     if (!s.ok()) {
       m.finite = false;
@@ -145,6 +148,8 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     if (options.progress) options.progress(k + 1, scene.steps);
   }
   m.msPerStep = median(stepMs);
+  m.meanMsPerStep = std::accumulate(stepMs.begin(), stepMs.end(), 0.0) / double(std::max<size_t>(1, stepMs.size()));
+  m.meanSubsteps /= double(std::max<int64_t>(1, m.steps));
   m.selfCollisionMsPerStep = median(selfMs);
   const SheetMeasures end = world.measure(sheet);
   m.finite = m.finite && end.finite;
@@ -192,6 +197,9 @@ std::string metricsToJson(const Metrics& m) {
   j["iterations"] = m.iterations;
   j["method"] = m.method;
   j["ms_per_step"] = m.msPerStep;
+  j["mean_ms_per_step"] = m.meanMsPerStep;
+  j["mean_substeps"] = m.meanSubsteps;
+  j["max_substeps"] = m.maxSubsteps;
   j["self_collision_ms_per_step"] = m.selfCollisionMsPerStep;
   j["finite"] = m.finite;
   auto number = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };

@@ -27,6 +27,9 @@ struct Metrics {
   int stretchColours = 0, bendColours = 0, threads = 1, substeps = 1, iterations = 1;
   int64_t steps = 0;         // steps taken
   double msPerStep = 0;      // median over steps of World::step alone
+  // Means over steps: with adaptive substeps the costly steps are few, and a median hides them.
+  double meanMsPerStep = 0, meanSubsteps = 0;
+  int maxSubsteps = 0;       // the most substeps one step took
   double selfCollisionMsPerStep = 0;  // median over steps of its self-collision broad and narrow phase
   bool finite = true;
   Vec3 angularMomentum;

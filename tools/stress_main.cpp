@@ -16,7 +16,9 @@ int main(int argc, char** argv) {
   int threads = 1, randomCount = 0;
   uint64_t seed = 1;
   app.add_option("--suite", suite, "the suite file");
-  app.add_option("--methods", methods, "solver methods, one column each (the first is the one that must pass)")
+  app.add_option("--methods", methods,
+                 "solver methods, one column each (the first is the one that must pass); METHOD+adaptive adds "
+                 "adaptive substeps (up to 16x)")
       ->delimiter(',');
   app.add_option("--table", table, "write the markdown table here");
   app.add_option("--threads", threads, "worker threads")->check(CLI::Range(0, 4096));
@@ -51,8 +53,11 @@ int main(int argc, char** argv) {
       md += "| " + row.name + " |";
       for (size_t k = 0; k < methods.size(); ++k) {
         const auto outcome = crease::runStress(row.scene, row.overrides, methods[k], row.limits, options);
-        char peak[48];
+        char peak[80];
         std::snprintf(peak, sizeof peak, " (peak strain %.2g)", outcome.metrics.peakEdgeStrain);
+        if (outcome.metrics.maxSubsteps > outcome.metrics.substeps)  // adaptive substeps rose
+          std::snprintf(peak, sizeof peak, " (peak strain %.2g; %.3g substeps a step, up to %d)",
+                        outcome.metrics.peakEdgeStrain, outcome.metrics.meanSubsteps, outcome.metrics.maxSubsteps);
         std::string cell = outcome.failures.empty() ? std::string("pass") + peak : crease::joinFailures(outcome.failures);
         if (!outcome.failures.empty() && outcome.survival.empty()) cell += " (survives)";
         if (k == 0) {

@@ -267,6 +267,9 @@ Status World::setSolver(const SolverSettings& s) {
       s.method != SolverMethod::kJacobi && s.method != SolverMethod::kPbd)
     return invalid("unknown solver method");
   if (!(s.relaxation > 0 && s.relaxation < 2)) return invalid("solver relaxation must be in (0, 2)");
+  if (s.maxSubstepFactor < 1 || s.maxSubstepFactor > 1024)
+    return invalid("solver max_substep_factor must be in [1, 1024]");
+  if (!(std::isfinite(s.strainLimit) && s.strainLimit > 0)) return invalid("solver strain_limit must be positive and finite");
   if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
   state_->solver = s;
   return Status::success();
@@ -837,7 +840,27 @@ static void sweep(const WorldState& w, const SweepRanges& r, F&& solve) {
   if (r.hasOverflow) solve(r.start[r.overflowRange()], r.start[r.overflowRange() + 1], false);
 }
 
-// One substep of DESIGN 1.1.
+// The adaptive substeps' measure: max |L'/L - 1| over inextensible edges with a free end
+// (compliant edges stretch by design; an edge between two pinned or driven particles is
+// not the solver's to hold). A maximum per block of edges, then over the blocks: the same
+// value at any thread count.
+static float maxEdgeStrain(WorldState& w) {
+  constexpr size_t kEdgesPerBlock = 4096;
+  const EdgeStore& es = w.edges;
+  const size_t blocks = (es.size() + kEdgesPerBlock - 1) / kEdgesPerBlock;
+  w.strainScratch.assign(blocks, 0.0f);
+  const ParticleStore& ps = w.particles;
+  const auto measure = [&](size_t firstBlock, size_t lastBlock) {
+    for (size_t k = firstBlock; k < lastBlock; ++k)
+      w.strainScratch[k] = maxStrainOf(es, ps, k * kEdgesPerBlock, std::min(es.size(), (k + 1) * kEdgesPerBlock));
+  };
+  if (es.size() < WorldState::kParallelThreshold)
+    measure(0, blocks);
+  else
+    parallelBlocks(w, 0, blocks, 1, measure);
+  return blocks ? *std::max_element(w.strainScratch.begin(), w.strainScratch.end()) : 0.0f;
+}
+
 // Milliseconds since `since`, restarting it: the stages of a substep in turn.
 static double lap(std::chrono::steady_clock::time_point& since) {
   const auto now = std::chrono::steady_clock::now();
@@ -846,6 +869,7 @@ static double lap(std::chrono::steady_clock::time_point& since) {
   return ms;
 }
 
+// One substep of DESIGN 1.1.
 static void substep(WorldState& w, float h) {
   const double tEnd = w.time + h;
   const float invH2 = 1.0f / (h * h);
@@ -971,10 +995,16 @@ Status World::step(float dt) {
                                                      " s; restore a snapshot to go on");
   }
   if (w.needsBake) bake(w);
-  const float h = dt / float(w.solver.substeps);
+  const SolverSettings& solver = w.solver;
+  const int most = int(std::min<int64_t>(int64_t(solver.substeps) * solver.maxSubstepFactor, INT32_MAX));
+  const int substeps = std::clamp(int(w.substepsNow), solver.substeps, most);
+  const float h = dt / float(substeps);
   w.profile = {};
+  w.profile.substeps = substeps;
+  float strain = 0;
   auto run = [&] {
-    for (int s = 0; s < w.solver.substeps; ++s) substep(w, h);
+    for (int s = 0; s < substeps; ++s) substep(w, h);
+    if (most > solver.substeps) strain = maxEdgeStrain(w);
   };
   if (w.arena)
     w.arena->execute(run);
@@ -985,7 +1015,15 @@ Status World::step(float dt) {
   size_t first = ps.size();
   for (size_t i = ps.size(); i-- > 0;)
     if (!ps.position[i].allFinite()) first = i, ++w.health.nonFiniteParticles;
-  if (first == ps.size()) return Status::success();
+  if (first == ps.size()) {
+    if (strain > solver.strainLimit)
+      w.substepsNow = int32_t(std::min<int64_t>(2 * int64_t(substeps), most));
+    else if (strain < 0.25f * solver.strainLimit)
+      w.substepsNow = std::max(substeps / 2, solver.substeps);
+    else
+      w.substepsNow = substeps;
+    return Status::success();
+  }
   w.health.nonFinite = true;
   w.health.time = w.time;
   std::string where = "particle " + std::to_string(first);

@@ -49,7 +49,7 @@ uint64_t structureHash(const WorldState& w) {
 
 struct SnapshotHeader {
   char magic[4] = {'C', 'R', 'S', 'N'};
-  uint32_t version = 1;
+  uint32_t version = 2;  // 2: the adaptive substeps' count follows the time
   uint64_t payloadSize = 0, structure = 0, payloadHash = 0;
 };
 
@@ -62,6 +62,7 @@ std::vector<std::byte> serialize(WorldState& w) {
     if (n) std::memcpy(out.data() + at, p, n);
   };
   append(&w.time, sizeof w.time);
+  append(&w.substepsNow, sizeof w.substepsNow);
   const auto fixed = [&](const auto& v) { append(v.data(), v.size() * sizeof(v[0])); };
   const auto sized = [&](const auto& v) {
     const uint64_t n = v.size();
@@ -117,7 +118,7 @@ Status World::copyVertices(SheetId id, std::span<float> out, size_t stride, size
 size_t World::snapshotSize() const {
   WorldState& w = *state_;
   if (w.needsBake) bake(w);  // as serialize does (the size does not depend on the order)
-  size_t n = sizeof(SnapshotHeader) + sizeof(w.time);
+  size_t n = sizeof(SnapshotHeader) + sizeof(w.time) + sizeof(w.substepsNow);
   const auto fixed = [&](const auto& v) { n += v.size() * sizeof(v[0]); };
   forEachDynamicArray(w, fixed, [&](const auto& v) { n += sizeof(uint64_t), fixed(v); });
   return n;
@@ -151,12 +152,13 @@ Status World::restore(std::span<const std::byte> in) {
   // Read into a copy, then swap it in: a bad buffer leaves the world as it was.
   struct Copy {
     double time;
+    int32_t substepsNow;
     ParticleStore particles;
     StencilStore stencils;
     std::vector<BoxState> boxes;
     std::vector<BoxRecord> boxRecords;
     std::vector<HandleState> handles;
-  } c{w.time, w.particles, {}, w.boxes, w.boxRecords, w.handles};
+  } c{w.time, w.substepsNow, w.particles, {}, w.boxes, w.boxRecords, w.handles};
   c.stencils.compliance = w.stencils.compliance;
   c.stencils.restVector = w.stencils.restVector, c.stencils.plasticCurvature = w.stencils.plasticCurvature;
   c.stencils.plasticIncrement = w.stencils.plasticIncrement, c.stencils.damage = w.stencils.damage;
@@ -168,6 +170,7 @@ Status World::restore(std::span<const std::byte> in) {
     at += ok ? n : 0;
   };
   take(&c.time, sizeof c.time);
+  take(&c.substepsNow, sizeof c.substepsNow);
   const auto fixed = [&](auto&& v) { take(v.data(), v.size() * sizeof(v[0])); };
   const auto sized = [&](auto& v) {
     uint64_t n = 0;
@@ -196,6 +199,7 @@ Status World::restore(std::span<const std::byte> in) {
       if (!std::isfinite((*keys)[k].time) || !(*keys)[k].offset.allFinite() || (k > 0 && (*keys)[k].time < (*keys)[k - 1].time))
         return invalid("snapshot keyframes are malformed");
   w.time = c.time;
+  w.substepsNow = c.substepsNow;  // step() clamps it to the solver's range
   w.particles = std::move(c.particles);
   w.stencils.compliance.swap(c.stencils.compliance);
   w.stencils.restVector.swap(c.stencils.restVector), w.stencils.plasticCurvature.swap(c.stencils.plasticCurvature);

@@ -107,6 +107,10 @@ class WorldState {
 
   Vec3f gravity{0.0f, -9.81f, 0.0f};
   SolverSettings solver;
+  // Substeps the next step takes (adaptive substeps; 0 until the first step): part of the
+  // dynamic state, so a snapshot carries it.
+  int32_t substepsNow = 0;
+  std::vector<float> strainScratch;  // one maximum per block of edges
   int threads = 1;
   size_t maxParticles = 4'000'000;
   double time = 0.0;

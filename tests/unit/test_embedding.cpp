@@ -130,6 +130,11 @@ TEST_CASE("embedding: stale ids and bad arguments return their status and leave 
   SolverSettings noIterations;
   noIterations.iterations = 0;
   unchanged(world.setSolver(noIterations), StatusCode::kInvalidArgument);
+  SolverSettings noFactor, nanLimit;
+  noFactor.maxSubstepFactor = 0;
+  nanLimit.strainLimit = std::nanf("");
+  unchanged(world.setSolver(noFactor), StatusCode::kInvalidArgument);
+  unchanged(world.setSolver(nanLimit), StatusCode::kInvalidArgument);
   unchanged(world.step(-1.0f), StatusCode::kInvalidArgument);
   unchanged(world.step(std::nanf("")), StatusCode::kInvalidArgument);
   unchanged(world.setThreads(-1), StatusCode::kInvalidArgument);

@@ -51,6 +51,15 @@ struct SolverSettings {
   float damping = 0.0f;              // velocity damping rate, 1/s, >= 0
   float relaxation = 1.5f;           // Jacobi's relaxation factor omega, in (0, 2)
   bool vectorize = true;             // AVX2 sweeps where the CPU has them (bit-identical to scalar)
+  // Adaptive substeps (README "Adaptive substeps"), off unless maxSubstepFactor > 1: a step
+  // that ends with an edge strained more than strainLimit (|L'/L - 1|, inextensible edges
+  // with a free end) doubles the substeps of the steps after it, up to substeps x
+  // maxSubstepFactor; one under a quarter of the limit halves them back towards `substeps`.
+  // Impacts and long time steps that a few iterations cannot hold together get the substeps
+  // they need, for one pass over the edges a step; but a raise lets the sag the coarser steps
+  // left snap back, which adds energy (the README measures both).
+  int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
+  float strainLimit = 0.05f;         // > 0
 };
 
 struct SheetDesc {
@@ -117,6 +126,7 @@ struct StepProfile {
          plasticityMs = 0;
   int64_t boxCollisionPasses = 0, selfCollisionPasses = 0, plasticityPasses = 0;
   size_t boxContacts = 0, selfContacts = 0;  // found in the last substep
+  int substeps = 0;                          // taken by the step (SolverSettings: adaptive substeps)
   int64_t plasticEvents = 0;                 // yield events: stencils whose plastic curvature moved, summed over substeps
 };
 
