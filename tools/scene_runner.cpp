@@ -111,6 +111,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     selfMs.push_back(world.lastStepProfile().selfCollisionMs);
     m.meanSubsteps += world.lastStepProfile().substeps;
     m.maxSubsteps = std::max(m.maxSubsteps, world.lastStepProfile().substeps);
+    m.substepRetries += world.lastStepProfile().retries;
     m.steps = k + 1;
     if (!s.ok()) {
       m.finite = false;
@@ -200,6 +201,7 @@ std::string metricsToJson(const Metrics& m) {
   j["mean_ms_per_step"] = m.meanMsPerStep;
   j["mean_substeps"] = m.meanSubsteps;
   j["max_substeps"] = m.maxSubsteps;
+  j["substep_retries"] = m.substepRetries;
   j["self_collision_ms_per_step"] = m.selfCollisionMsPerStep;
   j["finite"] = m.finite;
   auto number = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };

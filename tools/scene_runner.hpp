@@ -30,6 +30,7 @@ struct Metrics {
   // Means over steps: with adaptive substeps the costly steps are few, and a median hides them.
   double meanMsPerStep = 0, meanSubsteps = 0;
   int maxSubsteps = 0;       // the most substeps one step took
+  int64_t substepRetries = 0;  // steps taken again with more substeps, over the run
   double selfCollisionMsPerStep = 0;  // median over steps of its self-collision broad and narrow phase
   bool finite = true;
   Vec3 angularMomentum;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <numeric>
 #include <string>
@@ -861,6 +862,70 @@ static float maxEdgeStrain(WorldState& w) {
   return blocks ? *std::max_element(w.strainScratch.begin(), w.strainScratch.end()) : 0.0f;
 }
 
+// The step's starting state into w.stepStart, and back: adaptive substeps take a step again
+// from it when it ends too strained. Byte copies of the snapshot's arrays (the buffer keeps
+// its capacity: no allocation after the first step).
+static void saveStepStart(WorldState& w) {
+  w.stepStart.clear();
+  const auto append = [&](const void* p, size_t n) {
+    const size_t at = w.stepStart.size();
+    w.stepStart.resize(at + n);
+    if (n) std::memcpy(w.stepStart.data() + at, p, n);
+  };
+  append(&w.time, sizeof w.time);
+  const auto array = [&](const auto& v) { append(v.data(), v.size() * sizeof(v[0])); };
+  forEachDynamicArray(w, array, array);
+}
+
+static void restoreStepStart(WorldState& w) {
+  size_t at = 0;
+  const auto take = [&](void* p, size_t n) {
+    if (n) std::memcpy(p, w.stepStart.data() + at, n);
+    at += n;
+  };
+  take(&w.time, sizeof w.time);
+  const auto array = [&](auto&& v) { take(v.data(), v.size() * sizeof(v[0])); };
+  forEachDynamicArray(w, array, array);
+}
+
+// A step with adaptive substeps (SolverSettings); returns the count it took, and the profile
+// sums every try. The step is taken at the count the last one settled on; if it ends
+// strained past the limit, it is taken again from its start with twice the substeps, up to
+// the most, for as long as doubling cuts the strain by a tenth or more. A strain that finer
+// steps do not reduce (a handle pulling the sheet beyond its reach) is not the time step's,
+// and finer steps only shake it harder: the step is taken once more at the count that did as
+// well, and the steps after it hold that count, trying no more, until one ends under the
+// limit. A step under a quarter of the limit lets the next take half.
+static void substep(WorldState& w, float h);
+
+static int adaptiveStep(WorldState& w, float dt) {
+  const SolverSettings& solver = w.solver;
+  const int most = int(std::min<int64_t>(int64_t(solver.substeps) * solver.maxSubstepFactor, INT32_MAX));
+  int n = std::clamp(int(w.substepsNow), solver.substeps, most);
+  const auto take = [&] {
+    for (int s = 0; s < n; ++s) substep(w, dt / float(n));
+    return maxEdgeStrain(w);
+  };
+  saveStepStart(w);
+  float strain = take();
+  for (float before = INFINITY; strain > solver.strainLimit && !w.substepsHeld && n < most;) {
+    restoreStepStart(w);
+    ++w.profile.retries;
+    if (strain > 0.9f * before) {  // doubling cut the strain by under a tenth: back to the count before
+      n /= 2;
+      w.substepsHeld = 1;
+      strain = take();
+      break;
+    }
+    before = strain;
+    n = int(std::min<int64_t>(2 * int64_t(n), most));
+    strain = take();
+  }
+  if (!(strain > solver.strainLimit)) w.substepsHeld = 0;
+  w.substepsNow = strain < 0.25f * solver.strainLimit ? std::max(n / 2, solver.substeps) : n;
+  return n;
+}
+
 // Milliseconds since `since`, restarting it: the stages of a substep in turn.
 static double lap(std::chrono::steady_clock::time_point& since) {
   const auto now = std::chrono::steady_clock::now();
@@ -995,16 +1060,14 @@ Status World::step(float dt) {
                                                      " s; restore a snapshot to go on");
   }
   if (w.needsBake) bake(w);
-  const SolverSettings& solver = w.solver;
-  const int most = int(std::min<int64_t>(int64_t(solver.substeps) * solver.maxSubstepFactor, INT32_MAX));
-  const int substeps = std::clamp(int(w.substepsNow), solver.substeps, most);
-  const float h = dt / float(substeps);
   w.profile = {};
-  w.profile.substeps = substeps;
-  float strain = 0;
   auto run = [&] {
-    for (int s = 0; s < substeps; ++s) substep(w, h);
-    if (most > solver.substeps) strain = maxEdgeStrain(w);
+    if (w.solver.maxSubstepFactor == 1) {
+      w.profile.substeps = w.solver.substeps;
+      for (int s = 0; s < w.solver.substeps; ++s) substep(w, dt / float(w.solver.substeps));
+    } else {
+      w.profile.substeps = adaptiveStep(w, dt);
+    }
   };
   if (w.arena)
     w.arena->execute(run);
@@ -1015,15 +1078,7 @@ Status World::step(float dt) {
   size_t first = ps.size();
   for (size_t i = ps.size(); i-- > 0;)
     if (!ps.position[i].allFinite()) first = i, ++w.health.nonFiniteParticles;
-  if (first == ps.size()) {
-    if (strain > solver.strainLimit)
-      w.substepsNow = int32_t(std::min<int64_t>(2 * int64_t(substeps), most));
-    else if (strain < 0.25f * solver.strainLimit)
-      w.substepsNow = std::max(substeps / 2, solver.substeps);
-    else
-      w.substepsNow = substeps;
-    return Status::success();
-  }
+  if (first == ps.size()) return Status::success();
   w.health.nonFinite = true;
   w.health.time = w.time;
   std::string where = "particle " + std::to_string(first);

@@ -25,18 +25,6 @@ uint64_t fnvArray(const std::vector<T>& v, uint64_t h) {
   return fnv(v.data(), v.size() * sizeof(T), fnv(&n, sizeof n, h));
 }
 
-// Everything a snapshot holds, in one list for writing and reading: the arrays whose size the
-// structure fixes (f(array)), and those whose size is stored with them (g(array)).
-template <class W, class Fixed, class Sized>
-void forEachDynamicArray(W& w, Fixed&& f, Sized&& g) {
-  f(w.particles.predicted), f(w.particles.position), f(w.particles.velocity);
-  f(w.stencils.compliance);
-  f(w.stencils.restVector), f(w.stencils.plasticCurvature), f(w.stencils.plasticIncrement), f(w.stencils.damage);
-  f(w.boxes);
-  for (auto& r : w.boxRecords) g(r.keys);
-  for (auto& h : w.handles) f(h.releasedInverseMass), f(std::span(&h.driving, 1)), g(h.keys);
-}
-
 // What a snapshot must match: the arrays' sizes and the constraint order (fixed by the bake).
 uint64_t structureHash(const WorldState& w) {
   uint64_t h = fnvArray(w.edges.particles, fnvArray(w.stencils.particles, fnvArray(w.pinned, 0)));
@@ -49,7 +37,7 @@ uint64_t structureHash(const WorldState& w) {
 
 struct SnapshotHeader {
   char magic[4] = {'C', 'R', 'S', 'N'};
-  uint32_t version = 2;  // 2: the adaptive substeps' count follows the time
+  uint32_t version = 2;  // 2: the adaptive substeps' count and hold follow the time
   uint64_t payloadSize = 0, structure = 0, payloadHash = 0;
 };
 
@@ -63,6 +51,7 @@ std::vector<std::byte> serialize(WorldState& w) {
   };
   append(&w.time, sizeof w.time);
   append(&w.substepsNow, sizeof w.substepsNow);
+  append(&w.substepsHeld, sizeof w.substepsHeld);
   const auto fixed = [&](const auto& v) { append(v.data(), v.size() * sizeof(v[0])); };
   const auto sized = [&](const auto& v) {
     const uint64_t n = v.size();
@@ -118,7 +107,7 @@ Status World::copyVertices(SheetId id, std::span<float> out, size_t stride, size
 size_t World::snapshotSize() const {
   WorldState& w = *state_;
   if (w.needsBake) bake(w);  // as serialize does (the size does not depend on the order)
-  size_t n = sizeof(SnapshotHeader) + sizeof(w.time) + sizeof(w.substepsNow);
+  size_t n = sizeof(SnapshotHeader) + sizeof(w.time) + sizeof(w.substepsNow) + sizeof(w.substepsHeld);
   const auto fixed = [&](const auto& v) { n += v.size() * sizeof(v[0]); };
   forEachDynamicArray(w, fixed, [&](const auto& v) { n += sizeof(uint64_t), fixed(v); });
   return n;
@@ -152,13 +141,13 @@ Status World::restore(std::span<const std::byte> in) {
   // Read into a copy, then swap it in: a bad buffer leaves the world as it was.
   struct Copy {
     double time;
-    int32_t substepsNow;
+    int32_t substepsNow, substepsHeld;
     ParticleStore particles;
     StencilStore stencils;
     std::vector<BoxState> boxes;
     std::vector<BoxRecord> boxRecords;
     std::vector<HandleState> handles;
-  } c{w.time, w.substepsNow, w.particles, {}, w.boxes, w.boxRecords, w.handles};
+  } c{w.time, w.substepsNow, w.substepsHeld, w.particles, {}, w.boxes, w.boxRecords, w.handles};
   c.stencils.compliance = w.stencils.compliance;
   c.stencils.restVector = w.stencils.restVector, c.stencils.plasticCurvature = w.stencils.plasticCurvature;
   c.stencils.plasticIncrement = w.stencils.plasticIncrement, c.stencils.damage = w.stencils.damage;
@@ -171,6 +160,7 @@ Status World::restore(std::span<const std::byte> in) {
   };
   take(&c.time, sizeof c.time);
   take(&c.substepsNow, sizeof c.substepsNow);
+  take(&c.substepsHeld, sizeof c.substepsHeld);
   const auto fixed = [&](auto&& v) { take(v.data(), v.size() * sizeof(v[0])); };
   const auto sized = [&](auto& v) {
     uint64_t n = 0;
@@ -200,6 +190,7 @@ Status World::restore(std::span<const std::byte> in) {
         return invalid("snapshot keyframes are malformed");
   w.time = c.time;
   w.substepsNow = c.substepsNow;  // step() clamps it to the solver's range
+  w.substepsHeld = c.substepsHeld != 0;
   w.particles = std::move(c.particles);
   w.stencils.compliance.swap(c.stencils.compliance);
   w.stencils.restVector.swap(c.stencils.restVector), w.stencils.plasticCurvature.swap(c.stencils.plasticCurvature);

@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include <tbb/task_arena.h>
@@ -107,10 +108,12 @@ class WorldState {
 
   Vec3f gravity{0.0f, -9.81f, 0.0f};
   SolverSettings solver;
-  // Substeps the next step takes (adaptive substeps; 0 until the first step): part of the
-  // dynamic state, so a snapshot carries it.
+  // Substeps the next step starts from (adaptive substeps; 0 until the first step), and
+  // whether it may try more: part of the dynamic state, so a snapshot carries them.
   int32_t substepsNow = 0;
+  int32_t substepsHeld = 0;  // 1: doubling stopped helping; no more tries until a step ends under the limit
   std::vector<float> strainScratch;  // one maximum per block of edges
+  std::vector<std::byte> stepStart;   // the dynamic state at the step's start (adaptive substeps)
   int threads = 1;
   size_t maxParticles = 4'000'000;
   double time = 0.0;
@@ -146,6 +149,19 @@ void bake(WorldState& w);
 inline const SheetRecord* findSheet(const WorldState& w, SheetId id) {
   const uint32_t d = w.sheetIds.find(id.index, id.generation);
   return d == IdSlots::kFree ? nullptr : &w.sheets[d];
+}
+
+// Everything a step changes that outlives it, in one list: what a snapshot holds, and what
+// adaptive substeps keep to take a step again (with the time beside it). The arrays whose
+// size the structure fixes (f(array)), and those whose size is stored with them (g(array)).
+template <class W, class Fixed, class Sized>
+void forEachDynamicArray(W& w, Fixed&& f, Sized&& g) {
+  f(w.particles.predicted), f(w.particles.position), f(w.particles.velocity);
+  f(w.stencils.compliance);
+  f(w.stencils.restVector), f(w.stencils.plasticCurvature), f(w.stencils.plasticIncrement), f(w.stencils.damage);
+  f(w.boxes);
+  for (auto& r : w.boxRecords) g(r.keys);
+  for (auto& h : w.handles) f(h.releasedInverseMass), f(std::span(&h.driving, 1)), g(h.keys);
 }
 
 }  // namespace crease
