@@ -25,14 +25,17 @@ inline void solveStretch(EdgeStore& es, ParticleStore& ps, size_t begin, size_t 
   }
 }
 
-// max |L'/L - 1| over edges [begin, end) that are inextensible and have a free end: what the
-// adaptive substeps watch (World::step).
-inline float maxStrainOf(const EdgeStore& es, const ParticleStore& ps, size_t begin, size_t end) {
+// max |L'/L - 1| over edges [begin, end) with a free end that the solve holds rigid (the
+// inextensible ones, or all with `rigid`, as plain PBD solves them): what adaptive substeps
+// watch (World::step). A non-finite length gives NaN, which wins: a try that blew up is not
+// taken for a calm one.
+inline float maxStrainOf(const EdgeStore& es, const ParticleStore& ps, size_t begin, size_t end, bool rigid) {
   float worst = 0;
   for (size_t e = begin; e < end; ++e) {
     const auto [a, b] = es.particles[e];
-    if ((es.compliant() && es.compliance[e] > 0) || ps.predicted[a][3] + ps.predicted[b][3] == 0) continue;
-    worst = std::max(worst, std::abs((ps.position[a] - ps.position[b]).norm() / es.restLength[e] - 1.0f));
+    if ((!rigid && es.compliant() && es.compliance[e] > 0) || ps.predicted[a][3] + ps.predicted[b][3] == 0) continue;
+    const float strain = std::abs((ps.position[a] - ps.position[b]).norm() / es.restLength[e] - 1.0f);
+    if (!(strain <= worst)) worst = strain;
   }
   return worst;
 }

@@ -28,9 +28,10 @@ struct Metrics {
   int64_t steps = 0;         // steps taken
   double msPerStep = 0;      // median over steps of World::step alone
   // Means over steps: with adaptive substeps the costly steps are few, and a median hides them.
+  // A step's substeps are the count it settled on (its tries ran more: see the time).
   double meanMsPerStep = 0, meanSubsteps = 0;
-  int maxSubsteps = 0;       // the most substeps one step took
-  int64_t substepRetries = 0;  // steps taken again with more substeps, over the run
+  int maxSubsteps = 0;       // the most substeps a step settled on
+  int64_t substepRetries = 0;  // StepProfile::retries summed over the run
   double selfCollisionMsPerStep = 0;  // median over steps of its self-collision broad and narrow phase
   bool finite = true;
   Vec3 angularMomentum;

@@ -273,6 +273,7 @@ Status World::setSolver(const SolverSettings& s) {
   if (!(std::isfinite(s.strainLimit) && s.strainLimit > 0)) return invalid("solver strain_limit must be positive and finite");
   if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
   state_->solver = s;
+  state_->substepsHeld = 0;  // new settings may help where the old ones did not
   return Status::success();
 }
 
@@ -841,30 +842,34 @@ static void sweep(const WorldState& w, const SweepRanges& r, F&& solve) {
   if (r.hasOverflow) solve(r.start[r.overflowRange()], r.start[r.overflowRange() + 1], false);
 }
 
-// The adaptive substeps' measure: max |L'/L - 1| over inextensible edges with a free end
-// (compliant edges stretch by design; an edge between two pinned or driven particles is
-// not the solver's to hold). A maximum per block of edges, then over the blocks: the same
-// value at any thread count.
+// The adaptive substeps' measure: max |L'/L - 1| over rigid edges with a free end
+// (compliant edges stretch by design, unless plain PBD solves them rigid; an edge between
+// two pinned or driven particles is not the solver's to hold). A maximum per block of edges,
+// then over the blocks (NaN wins): the same value at any thread count.
 static float maxEdgeStrain(WorldState& w) {
   constexpr size_t kEdgesPerBlock = 4096;
   const EdgeStore& es = w.edges;
   const size_t blocks = (es.size() + kEdgesPerBlock - 1) / kEdgesPerBlock;
   w.strainScratch.assign(blocks, 0.0f);
   const ParticleStore& ps = w.particles;
+  const bool rigid = w.solver.method == SolverMethod::kPbd;
   const auto measure = [&](size_t firstBlock, size_t lastBlock) {
     for (size_t k = firstBlock; k < lastBlock; ++k)
-      w.strainScratch[k] = maxStrainOf(es, ps, k * kEdgesPerBlock, std::min(es.size(), (k + 1) * kEdgesPerBlock));
+      w.strainScratch[k] = maxStrainOf(es, ps, k * kEdgesPerBlock, std::min(es.size(), (k + 1) * kEdgesPerBlock), rigid);
   };
   if (es.size() < WorldState::kParallelThreshold)
     measure(0, blocks);
   else
     parallelBlocks(w, 0, blocks, 1, measure);
-  return blocks ? *std::max_element(w.strainScratch.begin(), w.strainScratch.end()) : 0.0f;
+  float worst = 0;
+  for (float s : w.strainScratch)
+    if (!(s <= worst)) worst = s;
+  return worst;
 }
 
 // The step's starting state into w.stepStart, and back: adaptive substeps take a step again
-// from it when it ends too strained. Byte copies of the snapshot's arrays (the buffer keeps
-// its capacity: no allocation after the first step).
+// from it when it ends too strained. Byte copies of the snapshot's arrays but the keyframes,
+// which no step changes (the buffer keeps its capacity: no allocation after the first step).
 static void saveStepStart(WorldState& w) {
   w.stepStart.clear();
   const auto append = [&](const void* p, size_t n) {
@@ -874,7 +879,7 @@ static void saveStepStart(WorldState& w) {
   };
   append(&w.time, sizeof w.time);
   const auto array = [&](const auto& v) { append(v.data(), v.size() * sizeof(v[0])); };
-  forEachDynamicArray(w, array, array);
+  forEachDynamicArray(w, array, [](const auto&) {});
 }
 
 static void restoreStepStart(WorldState& w) {
@@ -885,7 +890,7 @@ static void restoreStepStart(WorldState& w) {
   };
   take(&w.time, sizeof w.time);
   const auto array = [&](auto&& v) { take(v.data(), v.size() * sizeof(v[0])); };
-  forEachDynamicArray(w, array, array);
+  forEachDynamicArray(w, array, [](const auto&) {});
 }
 
 // A step with adaptive substeps (SolverSettings); returns the count it took, and the profile
@@ -908,7 +913,7 @@ static int adaptiveStep(WorldState& w, float dt) {
   };
   saveStepStart(w);
   float strain = take();
-  for (float before = INFINITY; strain > solver.strainLimit && !w.substepsHeld && n < most;) {
+  for (float before = INFINITY; !(strain <= solver.strainLimit) && !w.substepsHeld && n < most;) {
     restoreStepStart(w);
     ++w.profile.retries;
     if (strain > 0.9f * before) {  // doubling cut the strain by under a tenth: back to the count before
@@ -921,7 +926,7 @@ static int adaptiveStep(WorldState& w, float dt) {
     n = int(std::min<int64_t>(2 * int64_t(n), most));
     strain = take();
   }
-  if (!(strain > solver.strainLimit)) w.substepsHeld = 0;
+  if (strain <= solver.strainLimit) w.substepsHeld = 0;
   w.substepsNow = strain < 0.25f * solver.strainLimit ? std::max(n / 2, solver.substeps) : n;
   return n;
 }

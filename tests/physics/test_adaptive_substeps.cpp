@@ -2,6 +2,7 @@
 // limit is taken again with twice the substeps, calm steps halve them back, and off is off.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <vector>
 
 #include "test_support.hpp"
@@ -29,28 +30,55 @@ TEST_CASE("adaptive substeps: the swing at 1 x 2 holds together with them and te
   CHECK(adaptive.maxSubsteps == 16);
 }
 
-TEST_CASE("adaptive substeps: a strained step is taken again with more, calm halves them, a snapshot carries them",
-          "[physics][adaptive]") {
-  const Scene scene = loadScene(test::scenePath(kSwing), {kAdaptive});
-  World world;
+namespace {
+struct AdaptiveRun {
+  std::vector<int> taken;  // substeps each step settled on
+  int64_t retries = 0;
+};
+
+// Runs the scene to its end and replays every step: restored from a snapshot taken before
+// it, a step gives the same bits, count and retries (the count and the hold are state); and a
+// step that was retried gives the bits a fresh step at the count it settled on gives (a
+// retry starts from exactly the step's start).
+AdaptiveRun runAndReplay(const Scene& scene) {
+  World world, replay, fresh;
   buildWorld(scene, world);
-  std::vector<int> taken;
-  std::vector<std::byte> saved;
-  int64_t savedAt = -1;
-  bool retried = false;
+  buildWorld(scene, replay);
+  buildWorld(scene, fresh);
+  SolverSettings fixed = scene.solver;
+  fixed.maxSubstepFactor = 1;
+  std::vector<std::byte> before(world.snapshotSize());
+  AdaptiveRun run;
   for (int64_t k = 0; k < scene.steps; ++k) {
+    INFO("step " << k);
+    REQUIRE(world.snapshot(before).ok());
     REQUIRE(world.step(scene.dt).ok());
     const StepProfile p = world.lastStepProfile();
-    taken.push_back(p.substeps);
-    retried = retried || p.retries > 0;
-    if (savedAt < 0 && taken.back() >= 8) {  // mid-swing: the next step's count is state
-      saved.resize(world.snapshotSize());
-      REQUIRE(world.snapshot(saved).ok());
-      savedAt = k;
+    run.taken.push_back(p.substeps);
+    run.retries += p.retries;
+    REQUIRE(replay.restore(before).ok());
+    REQUIRE(replay.step(scene.dt).ok());
+    CHECK(replay.lastStepProfile().substeps == p.substeps);
+    CHECK(replay.lastStepProfile().retries == p.retries);
+    CHECK(replay.stateHash() == world.stateHash());
+    if (p.retries > 0) {
+      fixed.substeps = p.substeps;
+      REQUIRE(fresh.setSolver(fixed).ok());
+      REQUIRE(fresh.restore(before).ok());
+      REQUIRE(fresh.step(scene.dt).ok());
+      CHECK(fresh.stateHash() == world.stateHash());
+      CHECK(fresh.time() == world.time());
     }
   }
-  REQUIRE(savedAt >= 0);
-  CHECK(retried);
+  return run;
+}
+}  // namespace
+
+TEST_CASE("adaptive substeps: a strained step is taken again with more, calm halves them, every step replays",
+          "[physics][adaptive]") {
+  const AdaptiveRun run = runAndReplay(loadScene(test::scenePath(kSwing), {kAdaptive}));
+  CHECK(run.retries > 0);
+  const std::vector<int>& taken = run.taken;
   bool fell = false;
   for (size_t k = 1; k < taken.size(); ++k) {
     INFO("step " << k << ": " << taken[k - 1] << " -> " << taken[k]);
@@ -60,14 +88,28 @@ TEST_CASE("adaptive substeps: a strained step is taken again with more, calm hal
     fell = fell || 2 * n == taken[k - 1];
   }
   CHECK(fell);
+  CHECK(*std::max_element(taken.begin(), taken.end()) == 16);
   CHECK(taken.back() < 16);  // the swing has calmed by its end
+}
 
-  World replay;
-  buildWorld(scene, replay);
-  REQUIRE(replay.restore(saved).ok());
-  for (int64_t k = savedAt + 1; k < scene.steps; ++k) {
-    REQUIRE(replay.step(scene.dt).ok());
-    CHECK(replay.lastStepProfile().substeps == taken[size_t(k)]);
-  }
-  CHECK(replay.stateHash() == world.stateHash());
+TEST_CASE("adaptive substeps: a strain that more substeps do not cut holds the count", "[physics][adaptive]") {
+  // A handle drags one corner of a sheet pinned at the opposite one out to twice their distance:
+  // no number of substeps satisfies it, and more only shake it harder.
+  test::TempDir dir;
+  const auto file = dir.write("overreach.json", R"({
+    "duration": 1.0,
+    "sheet": { "grid": { "size": [0.1, 0.1], "resolution": [11, 11] } },
+    "pins": [ { "corner": "top-left" } ],
+    "handles": [ { "corner": "bottom-right",
+                   "keys": [ { "t": 0, "offset": [0, 0, 0] }, { "t": 0.5, "offset": [0.1, 0, -0.1] } ] } ],
+    "solver": { "substeps": 2, "iterations": 10, "max_substep_factor": 16 } })");
+  const Scene scene = loadScene(file);
+  const AdaptiveRun run = runAndReplay(scene);
+  // The first step tries 4, which cuts the strain by under a tenth, and is taken at 2 again;
+  // every later step holds 2 without trying.
+  CHECK(run.retries == 2);
+  CHECK(std::all_of(run.taken.begin(), run.taken.end(), [](int n) { return n == 2; }));
+  World world;
+  const SheetId sheet = test::runToEnd(scene, world);
+  CHECK(world.measure(sheet).maxEdgeStrain > 1);  // still beyond the limit: held, not calm
 }

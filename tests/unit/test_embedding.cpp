@@ -130,11 +130,16 @@ TEST_CASE("embedding: stale ids and bad arguments return their status and leave 
   SolverSettings noIterations;
   noIterations.iterations = 0;
   unchanged(world.setSolver(noIterations), StatusCode::kInvalidArgument);
-  SolverSettings noFactor, nanLimit;
-  noFactor.maxSubstepFactor = 0;
-  nanLimit.strainLimit = std::nanf("");
-  unchanged(world.setSolver(noFactor), StatusCode::kInvalidArgument);
-  unchanged(world.setSolver(nanLimit), StatusCode::kInvalidArgument);
+  for (int factor : {0, 1025}) {
+    SolverSettings s;
+    s.maxSubstepFactor = factor;
+    unchanged(world.setSolver(s), StatusCode::kInvalidArgument);
+  }
+  for (float limit : {std::nanf(""), 0.0f, -0.05f, INFINITY}) {
+    SolverSettings s;
+    s.strainLimit = limit;
+    unchanged(world.setSolver(s), StatusCode::kInvalidArgument);
+  }
   unchanged(world.step(-1.0f), StatusCode::kInvalidArgument);
   unchanged(world.step(std::nanf("")), StatusCode::kInvalidArgument);
   unchanged(world.setThreads(-1), StatusCode::kInvalidArgument);

@@ -52,13 +52,14 @@ struct SolverSettings {
   float relaxation = 1.5f;           // Jacobi's relaxation factor omega, in (0, 2)
   bool vectorize = true;             // AVX2 sweeps where the CPU has them (bit-identical to scalar)
   // Adaptive substeps (README "Adaptive substeps"), off unless maxSubstepFactor > 1: a step
-  // that ends with an edge strained more than strainLimit (|L'/L - 1|, inextensible edges
-  // with a free end) is taken again from its start with twice the substeps, up to substeps x
+  // that ends with an edge strained more than strainLimit (|L'/L - 1|, edges with a free end
+  // that the solve holds rigid) is taken again from its start with twice the substeps, up to substeps x
   // maxSubstepFactor, while doubling cuts the strain by a tenth or more; where it stops
   // helping, the step is taken at the count before and later steps hold it until one ends
-  // under the limit. The next step starts from the count that held, or half of it after a
-  // step under a quarter of the limit. Costs a copy of the state and a pass over the edges
-  // a step, and a raise can add energy (the sag the coarser solve left snaps back).
+  // under the limit (or setSolver). The next step starts from the count that held, or half
+  // of it after a step under a quarter of the limit. Costs a copy of the state and a pass
+  // over the edges a step, and a raise can add energy (the sag the coarser solve left snaps
+  // back).
   int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
   float strainLimit = 0.05f;         // > 0
 };
@@ -128,7 +129,9 @@ struct StepProfile {
   int64_t boxCollisionPasses = 0, selfCollisionPasses = 0, plasticityPasses = 0;
   size_t boxContacts = 0, selfContacts = 0;  // found in the last substep
   int substeps = 0;                          // taken by the step (SolverSettings: adaptive substeps)
-  int retries = 0;                           // times the step was taken again with more substeps
+  // Times the step was taken again (adaptive substeps: with twice the substeps, or at the
+  // count before once doubling stopped helping); the timings and counts above sum every try.
+  int retries = 0;
   int64_t plasticEvents = 0;                 // yield events: stencils whose plastic curvature moved, summed over substeps
 };
 
