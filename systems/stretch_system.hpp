@@ -1,6 +1,5 @@
 #pragma once
 // Stretch (DESIGN 1.2): XPBD distance constraints over a range of the edge store.
-#include <algorithm>
 #include <cmath>
 
 #include "ecs/edge_store.hpp"

@@ -53,13 +53,13 @@ struct SolverSettings {
   bool vectorize = true;             // AVX2 sweeps where the CPU has them (bit-identical to scalar)
   // Adaptive substeps (README "Adaptive substeps"), off unless maxSubstepFactor > 1: a step
   // that ends with an edge strained more than strainLimit (|L'/L - 1|, edges with a free end
-  // that the solve holds rigid) is taken again from its start with twice the substeps, up to substeps x
-  // maxSubstepFactor, while doubling cuts the strain by a tenth or more; where it stops
-  // helping, the step is taken at the count before and later steps hold it until one ends
-  // under the limit (or setSolver). The next step starts from the count that held, or half
-  // of it after a step under a quarter of the limit. Costs a copy of the state and a pass
-  // over the edges a step, and a raise can add energy (the sag the coarser solve left snaps
-  // back).
+  // that the solve holds rigid) is taken again from its start with twice the substeps, up
+  // to substeps x maxSubstepFactor, while doubling cuts the strain by a tenth or more; where
+  // it stops helping, the step is taken at the count before and later steps hold it until
+  // one ends under the limit (or setSolver). The next step starts from the count that held,
+  // or half of it after a step under a quarter of the limit. Costs a copy of the state and a
+  // pass over the edges a step, and a raise can add energy (the sag the coarser solve left
+  // snaps back).
   int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
   float strainLimit = 0.05f;         // > 0
 };
