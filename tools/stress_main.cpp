@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "tools/stress.hpp"
 
@@ -15,6 +16,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> methods{"colored-gs"};
   int threads = 1, randomCount = 0;
   uint64_t seed = 1;
+  bool adaptive = false;
   app.add_option("--suite", suite, "the suite file");
   app.add_option("--methods", methods,
                  "solver methods, one column each (the first is the one that must pass); METHOD+adaptive adds "
@@ -24,6 +26,7 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "worker threads")->check(CLI::Range(0, 4096));
   app.add_option("--random", randomCount, "run this many random scenes instead of the suite")->check(CLI::Range(0, 1 << 30));
   app.add_option("--seed", seed, "the first random scene's seed");
+  app.add_flag("--adaptive", adaptive, "random scenes with adaptive substeps on (up to 16x their own)");
   CLI11_PARSE(app, argc, argv);
 
   crease::RunOptions options;
@@ -32,13 +35,19 @@ int main(int argc, char** argv) {
     bool ok = true;
     if (randomCount > 0) {
       for (uint64_t s = seed; s < seed + uint64_t(randomCount); ++s) {
-        const std::string text = crease::randomSceneJson(s);
+        std::string text = crease::randomSceneJson(s);
+        if (adaptive) {
+          nlohmann::json scene = nlohmann::json::parse(text);
+          scene["solver"]["max_substep_factor"] = 16;
+          text = scene.dump(2);
+        }
         const auto outcome = crease::runStress(crease::parseScene(text, "random_" + std::to_string(s) + ".json"),
                                                crease::kSurvivalLimits, options);
         if (outcome.survival.empty()) continue;
         ok = false;
         std::cout << "random scene, seed " << s << " (replay: crease_stress --random 1 --seed " << s
-                  << "): " << crease::joinFailures(outcome.survival) << "\n" << text;
+                  << (adaptive ? " --adaptive" : "") << "): " << crease::joinFailures(outcome.survival) << "\n"
+                  << text << "\n";
       }
       std::cout << randomCount << " random scenes from seed " << seed << (ok ? ": all survive\n" : ": some failed\n");
       return ok ? 0 : 1;
