@@ -166,12 +166,12 @@ StressOutcome runStress(const Scene& scene, const StressLimits& limits, const Ru
 
 StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
                         const StressLimits& limits, const RunOptions& options) {
-  // "METHOD+adaptive": the method with adaptive substeps, up to 16 times the scene's.
+  // "METHOD+adaptive": the method with adaptive substeps (kStressSubstepFactor).
   const std::string adaptive = "+adaptive";
   const bool isAdaptive = method.size() > adaptive.size() && method.ends_with(adaptive);
   const std::string name = isAdaptive ? method.substr(0, method.size() - adaptive.size()) : method;
   if (!name.empty()) overrides.push_back("solver.method=" + name);
-  if (isAdaptive) overrides.push_back("solver.max_substep_factor=16");
+  if (isAdaptive) overrides.push_back("solver.max_substep_factor=" + std::to_string(kStressSubstepFactor));
   return runStress(loadScene(scene, overrides), limits, options);
 }
 

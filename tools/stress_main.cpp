@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
         std::string text = crease::randomSceneJson(s);
         if (adaptive) {
           nlohmann::json scene = nlohmann::json::parse(text);
-          scene["solver"]["max_substep_factor"] = 16;
+          scene["solver"]["max_substep_factor"] = crease::kStressSubstepFactor;
           text = scene.dump(2);
         }
         const auto outcome = crease::runStress(crease::parseScene(text, "random_" + std::to_string(s) + ".json"),

@@ -906,7 +906,7 @@ static void substep(WorldState& w, float h);
 static int adaptiveStep(WorldState& w, float dt) {
   const SolverSettings& solver = w.solver;
   const int most = int(std::min<int64_t>(int64_t(solver.substeps) * solver.maxSubstepFactor, INT32_MAX));
-  int n = std::clamp(int(w.substepsNow), solver.substeps, most);
+  int n = std::clamp(w.substepsNow, solver.substeps, most);
   const auto take = [&] {
     for (int s = 0; s < n; ++s) substep(w, dt / float(n));
     return maxEdgeStrain(w);
