@@ -175,7 +175,7 @@ StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::str
   return runStress(loadScene(scene, overrides), limits, options);
 }
 
-std::string randomSceneJson(uint64_t seed) {
+std::string randomSceneJson(uint64_t seed, int substepFactor) {
   Random r{seed};
   Json s;
   s["name"] = "random_" + std::to_string(seed);
@@ -267,6 +267,7 @@ std::string randomSceneJson(uint64_t seed) {
                  {"iterations", r.integer(1, 30)},
                  {"method", methods[r.integer(0, 3)]},
                  {"damping", r.chance(0.5) ? 0.0 : r.uniform(0.0, 5.0)}};
+  if (substepFactor > 1) s["solver"]["max_substep_factor"] = substepFactor;
   s["duration"] = dt * r.integer(10, 40);
   return s.dump(2) + "\n";
 }

@@ -68,7 +68,8 @@ StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::str
 StressOutcome runStress(const Scene& scene, const StressLimits& limits, const RunOptions& options);
 
 // A random scene (sheet, material, pins, boxes, handles, solver) within the valid ranges,
-// the same for the same seed on every machine, as scene JSON.
-std::string randomSceneJson(uint64_t seed);
+// the same for the same seed on every machine, as scene JSON; a substepFactor over 1 turns
+// on adaptive substeps, up to that many times the scene's own.
+std::string randomSceneJson(uint64_t seed, int substepFactor = 1);
 
 }  // namespace crease

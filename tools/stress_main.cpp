@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 
 #include "tools/stress.hpp"
 
@@ -35,12 +34,7 @@ int main(int argc, char** argv) {
     bool ok = true;
     if (randomCount > 0) {
       for (uint64_t s = seed; s < seed + uint64_t(randomCount); ++s) {
-        std::string text = crease::randomSceneJson(s);
-        if (adaptive) {
-          nlohmann::json scene = nlohmann::json::parse(text);
-          scene["solver"]["max_substep_factor"] = crease::kStressSubstepFactor;
-          text = scene.dump(2);
-        }
+        const std::string text = crease::randomSceneJson(s, adaptive ? crease::kStressSubstepFactor : 1);
         const auto outcome = crease::runStress(crease::parseScene(text, "random_" + std::to_string(s) + ".json"),
                                                crease::kSurvivalLimits, options);
         if (outcome.survival.empty()) continue;

@@ -903,6 +903,58 @@ static void restoreStepStart(WorldState& w) {
 // limit. A step under a quarter of the limit lets the next take half.
 static void substep(WorldState& w, float h);
 
+// Does a handle or a box move between t0 and t1? Only a moving driver can put energy into a
+// scene: gravity, pins, static boxes, friction and a resting handle that lets go add none.
+static bool driversMove(const WorldState& w, double t0, double t1) {
+  for (const HandleState& h : w.handles)
+    if (h.driving && evaluateKeys(h.keys, t0) != evaluateKeys(h.keys, std::min(t1, h.release))) return true;
+  for (const BoxRecord& b : w.boxRecords)
+    if (evaluateKeys(b.keys, t0) != evaluateKeys(b.keys, t1)) return true;
+  return false;
+}
+
+// Kinetic, gravitational and compliant edges' stretch energy of the world (J), summed in
+// double in a fixed order. Plain PBD projects every edge whole, whatever its compliance: its
+// edges store nothing. Bending energy is left out: the quadratic model's
+// bending vector grows with in-plane strain too, and a strained sheet reads as holding
+// hundreds of times its mechanical energy there (random scene 785: 0.34 J against 0.0015),
+// which a bound that counted it would let the snap turn into motion.
+static double boundedEnergy(const WorldState& w) {
+  const ParticleStore& ps = w.particles;
+  const Vec3d g = w.gravity.cast<double>();
+  double e = 0;
+  for (size_t i = 0; i < ps.size(); ++i)
+    if (ps.inverseMass(i) > 0)
+      e += (0.5 * ps.velocity[i].cast<double>().squaredNorm() - ps.position[i].cast<double>().dot(g)) /
+           double(ps.inverseMass(i));
+  if (w.solver.method == SolverMethod::kPbd || !w.edges.compliant()) return e;
+  for (size_t k = 0; k < w.edges.size(); ++k) {
+    if (!(w.edges.compliance[k] > 0)) continue;
+    const auto [a, b] = w.edges.particles[k];
+    const double stretch = (ps.position[a].cast<double>() - ps.position[b].cast<double>()).norm() - w.edges.restLength[k];
+    e += 0.5 * stretch * stretch / double(w.edges.compliance[k]);
+  }
+  return e;
+}
+
+// A finer solve holds the edges closer to their length than the coarser one before it, so
+// where a raise follows strained steps the sag they left snaps back, and that motion is
+// energy no force put in. A step taken above the set count with no driver moving may not
+// end with more energy than it started with: the free particles' velocities are scaled
+// down until it does not (or to rest, where the snap lifted the sheet past it).
+static void boundRaisedStepEnergy(WorldState& w, double startEnergy) {
+  const double excess = boundedEnergy(w) - startEnergy;
+  if (!(excess > 0)) return;
+  ParticleStore& ps = w.particles;
+  double kinetic = 0;
+  for (size_t i = 0; i < ps.size(); ++i)
+    if (ps.inverseMass(i) > 0) kinetic += 0.5 * double(ps.velocity[i].squaredNorm()) / double(ps.inverseMass(i));
+  const float scale = kinetic > excess ? float(std::sqrt((kinetic - excess) / kinetic)) : 0.0f;
+  for (size_t i = 0; i < ps.size(); ++i)
+    if (ps.inverseMass(i) > 0) ps.velocity[i] *= scale;
+  ++w.profile.energyBounds;
+}
+
 static int adaptiveStep(WorldState& w, float dt) {
   const SolverSettings& solver = w.solver;
   const int most = int(std::min<int64_t>(int64_t(solver.substeps) * solver.maxSubstepFactor, INT32_MAX));
@@ -911,11 +963,14 @@ static int adaptiveStep(WorldState& w, float dt) {
     for (int s = 0; s < n; ++s) substep(w, dt / float(n));
     return maxEdgeStrain(w);
   };
+  const bool closed = !driversMove(w, w.time, w.time + dt);
+  double startEnergy = closed && n > solver.substeps ? boundedEnergy(w) : NAN;
   saveStepStart(w);
   float strain = take();
   for (float before = INFINITY; !(strain <= solver.strainLimit) && !w.substepsHeld && n < most;) {
     restoreStepStart(w);
     ++w.profile.retries;
+    if (closed && std::isnan(startEnergy)) startEnergy = boundedEnergy(w);
     if (strain > 0.9f * before) {  // doubling cut the strain by under a tenth: back to the count before
       n /= 2;
       w.substepsHeld = 1;
@@ -926,6 +981,7 @@ static int adaptiveStep(WorldState& w, float dt) {
     n = int(std::min<int64_t>(2 * int64_t(n), most));
     strain = take();
   }
+  if (closed && n > solver.substeps) boundRaisedStepEnergy(w, startEnergy);
   if (strain <= solver.strainLimit) w.substepsHeld = 0;
   w.substepsNow = strain < 0.25f * solver.strainLimit ? std::max(n / 2, solver.substeps) : n;
   return n;

@@ -113,3 +113,68 @@ TEST_CASE("adaptive substeps: a strain that more substeps do not cut holds the c
   const SheetId sheet = test::runToEnd(scene, world);
   CHECK(world.measure(sheet).maxEdgeStrain > 1);  // still beyond the limit: held, not calm
 }
+
+namespace {
+// Random scene 7 of the stress tools: a sheet pinned at three corners sags under `jacobi` at
+// 1 x 16 until its strain passes the limit; raising the count then pulls the sag back, and
+// before raised steps were bounded that snap gained 4.7e-5 J where the stress suite allows
+// 7.1e-6 (1% of M g L). `handle` adds a corner that moves throughout.
+std::string threeCorners(bool handle) {
+  return std::string(R"({
+    "duration": 0.0583,
+    "sheet": { "grid": { "size": [0.14746, 0.054197], "resolution": [14, 21], "origin": [-0.0064094, 0.54542, -0.034385] },
+               "material": { "density": 0.057592, "bending_stiffness": 9.0359e-05, "yield_curvature": 68.555,
+                             "weakening": 1.7427, "friction": 0.96 },
+               "systems": ["stretch", "bend"] },
+    "pins": [ { "corner": "top-right" }, { "corner": "bottom-left" }, { "corner": "bottom-right" } ],)") +
+         (handle ? R"("handles": [ { "corner": "top-left", "keys": [ { "t": 0, "offset": [0, 0, 0] },
+                                                           { "t": 0.1, "offset": [0, 0.01, 0] } ] } ],)"
+                 : "") +
+         R"("solver": { "dt": 0.0041667, "substeps": 1, "iterations": 16, "method": "jacobi", "damping": 0,
+                  "max_substep_factor": 16 } })";
+}
+}  // namespace
+
+TEST_CASE("adaptive substeps: a raised step no driver moves ends with no more energy than it started with",
+          "[physics][adaptive]") {
+  test::TempDir dir;
+  const Scene scene = loadScene(dir.write("three_corners.json", threeCorners(false)));
+  World world;
+  const SheetId sheet = buildWorld(scene, world);
+  const auto mechanical = [&] {
+    const SheetMeasures m = world.measure(sheet);
+    return m.kineticEnergy + m.potentialEnergy;
+  };
+  const double start = mechanical();
+  double highest = start;
+  int bounded = 0;
+  for (int64_t k = 0; k < scene.steps; ++k) {
+    INFO("step " << k);
+    const double before = mechanical();
+    REQUIRE(world.step(scene.dt).ok());
+    const StepProfile& p = world.lastStepProfile();
+    const double after = mechanical();
+    highest = std::max(highest, after);
+    if (!p.energyBounds) continue;
+    ++bounded;
+    CHECK(p.substeps > 1);  // only raised steps are bounded
+    // Scaled down to the step's start, or to rest where the positions alone rose past it.
+    CHECK((after <= before + 1e-9 || world.measure(sheet).kineticEnergy == 0));
+  }
+  CHECK(bounded > 0);
+  CHECK(highest - start < 7.1e-6);
+}
+
+TEST_CASE("adaptive substeps: a step a handle moves in is not bounded", "[physics][adaptive]") {
+  test::TempDir dir;
+  const Scene scene = loadScene(dir.write("three_corners_driven.json", threeCorners(true)));
+  World world;
+  buildWorld(scene, world);
+  int raised = 0;
+  for (int64_t k = 0; k < scene.steps; ++k) {
+    REQUIRE(world.step(scene.dt).ok());
+    raised += world.lastStepProfile().substeps > 1;
+    CHECK(world.lastStepProfile().energyBounds == 0);
+  }
+  CHECK(raised > 0);
+}

@@ -23,16 +23,20 @@ TEST_CASE("stress: the default method passes every row of the suite, and survive
   }
 }
 
-TEST_CASE("stress: 200 seeded random scenes survive (a failure names its seed)", "[stress][random]") {
+TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too (a failure names its seed)",
+          "[stress][random]") {
   RunOptions options;
-  for (uint64_t seed = 1; seed <= 200; ++seed) {
-    const std::string text = randomSceneJson(seed);
-    const StressOutcome outcome =
-        runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
-    INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed << "): " << joinFailures(outcome.survival)
-                 << "\n" << text);
-    CHECK(outcome.survival.empty());
-  }
+  // With adaptive substeps, seeds 7, 64, 75 and 129 gained energy before raised steps in
+  // scenes no driver moves were bounded (README "Adaptive substeps").
+  for (const int factor : {1, kStressSubstepFactor})
+    for (uint64_t seed = 1; seed <= 200; ++seed) {
+      const std::string text = randomSceneJson(seed, factor);
+      const StressOutcome outcome =
+          runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
+      INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed << (factor > 1 ? " --adaptive" : "")
+                   << "): " << joinFailures(outcome.survival) << "\n" << text);
+      CHECK(outcome.survival.empty());
+    }
   CHECK(randomSceneJson(7) == randomSceneJson(7));
   CHECK(randomSceneJson(7) != randomSceneJson(8));
 }

@@ -57,9 +57,11 @@ struct SolverSettings {
   // to substeps x maxSubstepFactor, while doubling cuts the strain by a tenth or more; where
   // it stops helping, the step is taken at the count before and later steps hold it until
   // one ends under the limit (or setSolver). The next step starts from the count that held,
-  // or half of it after a step under a quarter of the limit. Costs a copy of the state and a
-  // pass over the edges a step, and a raise can add energy (the sag the coarser solve left
-  // snaps back).
+  // or half of it after a step under a quarter of the limit. A step taken above `substeps`
+  // while no handle or box moves may not end with more kinetic, gravitational and stretch
+  // energy than it started with (the sag the coarser solve left would snap back): its
+  // velocities are scaled down until it does not. Costs a copy of the state and a pass over
+  // the edges a step, and two passes over the particles on a bounded step.
   int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
   float strainLimit = 0.05f;         // > 0
 };
@@ -132,6 +134,9 @@ struct StepProfile {
   // Times the step was taken again (adaptive substeps: with twice the substeps, or at the
   // count before once doubling stopped helping); the timings and counts above sum every try.
   int retries = 0;
+  // 1 when the step, taken above the set count with no driver moving, would have ended with
+  // more energy than it started with, and its velocities were scaled down (adaptive substeps).
+  int energyBounds = 0;
   int64_t plasticEvents = 0;                 // yield events: stencils whose plastic curvature moved, summed over substeps
 };
 
