@@ -112,6 +112,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     m.meanSubsteps += world.lastStepProfile().substeps;
     m.maxSubsteps = std::max(m.maxSubsteps, world.lastStepProfile().substeps);
     m.substepRetries += world.lastStepProfile().retries;
+    m.energyBoundedSteps += world.lastStepProfile().energyBounded;
     m.steps = k + 1;
     if (!s.ok()) {
       m.finite = false;
@@ -202,6 +203,7 @@ std::string metricsToJson(const Metrics& m) {
   j["mean_substeps"] = m.meanSubsteps;
   j["max_substeps"] = m.maxSubsteps;
   j["substep_retries"] = m.substepRetries;
+  j["energy_bounded_steps"] = m.energyBoundedSteps;
   j["self_collision_ms_per_step"] = m.selfCollisionMsPerStep;
   j["finite"] = m.finite;
   auto number = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };

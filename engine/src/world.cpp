@@ -903,36 +903,57 @@ static void restoreStepStart(WorldState& w) {
 // limit. A step under a quarter of the limit lets the next take half.
 static void substep(WorldState& w, float h);
 
+// Do keyframes move anything between t0 and t1 (the offsets at the ends differ, or a key in
+// between leaves them)?
+static bool keysMove(const std::vector<KeyframeF>& keys, double t0, double t1) {
+  const Vec3f start = evaluateKeys(keys, t0);
+  if (evaluateKeys(keys, t1) != start) return true;
+  return std::any_of(keys.begin(), keys.end(), [&](const KeyframeF& k) { return k.time > t0 && k.time < t1 && k.offset != start; });
+}
+
 // Does a handle or a box move between t0 and t1? Only a moving driver can put energy into a
 // scene: gravity, pins, static boxes, friction and a resting handle that lets go add none.
 static bool driversMove(const WorldState& w, double t0, double t1) {
   for (const HandleState& h : w.handles)
-    if (h.driving && evaluateKeys(h.keys, t0) != evaluateKeys(h.keys, std::min(t1, h.release))) return true;
+    if (h.driving && keysMove(h.keys, t0, std::min(t1, h.release))) return true;
   for (const BoxRecord& b : w.boxRecords)
-    if (evaluateKeys(b.keys, t0) != evaluateKeys(b.keys, t1)) return true;
+    if (keysMove(b.keys, t0, t1)) return true;
   return false;
 }
 
-// Kinetic, gravitational and compliant edges' stretch energy of the world (J), summed in
-// double in a fixed order. Plain PBD projects every edge whole, whatever its compliance: its
-// edges store nothing. Bending energy is left out: the quadratic model's
-// bending vector grows with in-plane strain too, and a strained sheet reads as holding
-// hundreds of times its mechanical energy there (random scene 785: 0.34 J against 0.0015),
-// which a bound that counted it would let the snap turn into motion.
-static double boundedEnergy(const WorldState& w) {
+struct BoundedEnergy {
+  double total = 0, kinetic = 0;  // J
+};
+
+// Kinetic, gravitational and compliant edges' stretch energy of the world, summed in double
+// in a fixed order. A handle's particles count with the masses it gives back when it lets go,
+// held or not, so the sum covers the same particles at a step's start and end whenever the
+// handle lets go. Plain PBD projects every edge whole, whatever its compliance: its edges store
+// nothing. Bending energy is left out: the quadratic model's bending vector grows with
+// in-plane strain too, and a strained sheet reads as holding hundreds of times its
+// mechanical energy there (random scene 785: 0.34 J against 0.0015), which a bound that
+// counted it would let the snap turn into motion.
+static BoundedEnergy boundedEnergy(const WorldState& w) {
   const ParticleStore& ps = w.particles;
   const Vec3d g = w.gravity.cast<double>();
-  double e = 0;
+  BoundedEnergy e;
+  const auto add = [&](size_t i, float inverseMass) {
+    const double m = 1.0 / double(inverseMass), kinetic = 0.5 * m * ps.velocity[i].cast<double>().squaredNorm();
+    e.kinetic += kinetic;
+    e.total += kinetic - m * ps.position[i].cast<double>().dot(g);
+  };
   for (size_t i = 0; i < ps.size(); ++i)
-    if (ps.inverseMass(i) > 0)
-      e += (0.5 * ps.velocity[i].cast<double>().squaredNorm() - ps.position[i].cast<double>().dot(g)) /
-           double(ps.inverseMass(i));
+    if (ps.inverseMass(i) > 0) add(i, ps.inverseMass(i));
+  for (const HandleState& h : w.handles)
+    if (h.driving)
+      for (size_t k = 0; k < h.particles.size(); ++k)
+        if (h.releasedInverseMass[k] > 0) add(h.particles[k], h.releasedInverseMass[k]);
   if (w.solver.method == SolverMethod::kPbd || !w.edges.compliant()) return e;
   for (size_t k = 0; k < w.edges.size(); ++k) {
     if (!(w.edges.compliance[k] > 0)) continue;
     const auto [a, b] = w.edges.particles[k];
     const double stretch = (ps.position[a].cast<double>() - ps.position[b].cast<double>()).norm() - w.edges.restLength[k];
-    e += 0.5 * stretch * stretch / double(w.edges.compliance[k]);
+    e.total += 0.5 * stretch * stretch / double(w.edges.compliance[k]);
   }
   return e;
 }
@@ -943,16 +964,14 @@ static double boundedEnergy(const WorldState& w) {
 // end with more energy than it started with: the free particles' velocities are scaled
 // down until it does not (or to rest, where the snap lifted the sheet past it).
 static void boundRaisedStepEnergy(WorldState& w, double startEnergy) {
-  const double excess = boundedEnergy(w) - startEnergy;
+  const BoundedEnergy end = boundedEnergy(w);
+  const double excess = end.total - startEnergy;
   if (!(excess > 0)) return;
+  const float scale = end.kinetic > excess ? float(std::sqrt((end.kinetic - excess) / end.kinetic)) : 0.0f;
   ParticleStore& ps = w.particles;
-  double kinetic = 0;
-  for (size_t i = 0; i < ps.size(); ++i)
-    if (ps.inverseMass(i) > 0) kinetic += 0.5 * double(ps.velocity[i].squaredNorm()) / double(ps.inverseMass(i));
-  const float scale = kinetic > excess ? float(std::sqrt((kinetic - excess) / kinetic)) : 0.0f;
   for (size_t i = 0; i < ps.size(); ++i)
     if (ps.inverseMass(i) > 0) ps.velocity[i] *= scale;
-  ++w.profile.energyBounds;
+  w.profile.energyBounded = true;
 }
 
 static int adaptiveStep(WorldState& w, float dt) {
@@ -964,13 +983,13 @@ static int adaptiveStep(WorldState& w, float dt) {
     return maxEdgeStrain(w);
   };
   const bool closed = !driversMove(w, w.time, w.time + dt);
-  double startEnergy = closed && n > solver.substeps ? boundedEnergy(w) : NAN;
+  double startEnergy = closed && n > solver.substeps ? boundedEnergy(w).total : NAN;
   saveStepStart(w);
   float strain = take();
   for (float before = INFINITY; !(strain <= solver.strainLimit) && !w.substepsHeld && n < most;) {
     restoreStepStart(w);
     ++w.profile.retries;
-    if (closed && std::isnan(startEnergy)) startEnergy = boundedEnergy(w);
+    if (closed && std::isnan(startEnergy)) startEnergy = boundedEnergy(w).total;
     if (strain > 0.9f * before) {  // doubling cut the strain by under a tenth: back to the count before
       n /= 2;
       w.substepsHeld = 1;

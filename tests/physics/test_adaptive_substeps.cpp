@@ -28,6 +28,9 @@ TEST_CASE("adaptive substeps: the swing at 1 x 2 holds together with them and te
   CHECK(fixed.maxSubsteps == 1);
   CHECK(fixed.meanSubsteps == 1);
   CHECK(adaptive.maxSubsteps == 16);
+  // The swing's boxes and pins stand still: raised steps that would gain energy are bounded.
+  CHECK(adaptive.energyBoundedSteps > 0);
+  CHECK(fixed.energyBoundedSteps == 0);
 }
 
 namespace {
@@ -38,11 +41,12 @@ struct AdaptiveRun {
 
 // Runs the scene to its end and replays every step: restored from a snapshot taken before
 // it, a step gives the same bits, count and retries (the count and the hold are state); and a
-// step that was retried gives the bits a fresh step at the count it settled on gives (a
-// retry starts from exactly the step's start).
+// step that was retried gives the positions a fresh step at the count it settled on gives (a
+// retry starts from exactly the step's start), and its velocities too unless the energy bound
+// scaled them.
 AdaptiveRun runAndReplay(const Scene& scene) {
   World world, replay, fresh;
-  buildWorld(scene, world);
+  const SheetId sheet = buildWorld(scene, world);
   buildWorld(scene, replay);
   buildWorld(scene, fresh);
   SolverSettings fixed = scene.solver;
@@ -68,6 +72,11 @@ AdaptiveRun runAndReplay(const Scene& scene) {
       REQUIRE(fresh.step(scene.dt).ok());
       CHECK(fresh.stateHash() == world.stateHash());
       CHECK(fresh.time() == world.time());
+      const double kinetic = world.measure(sheet).kineticEnergy, freshKinetic = fresh.measure(sheet).kineticEnergy;
+      if (p.energyBounded)
+        CHECK(kinetic < freshKinetic);
+      else
+        CHECK(kinetic == freshKinetic);
     }
   }
   return run;
@@ -118,27 +127,26 @@ namespace {
 // Random scene 7 of the stress tools: a sheet pinned at three corners sags under `jacobi` at
 // 1 x 16 until its strain passes the limit; raising the count then pulls the sag back, and
 // before raised steps were bounded that snap gained 4.7e-5 J where the stress suite allows
-// 7.1e-6 (1% of M g L). `handle` adds a corner that moves throughout.
-std::string threeCorners(bool handle) {
-  return std::string(R"({
+// 7.1e-6 (1% of M g L). `handles` is the scene's handle list, `height` the sheet's (m).
+Scene threeCorners(test::TempDir& dir, const std::string& handles, double height = 0.54542) {
+  return loadScene(dir.write("three_corners.json", R"({
     "duration": 0.0583,
-    "sheet": { "grid": { "size": [0.14746, 0.054197], "resolution": [14, 21], "origin": [-0.0064094, 0.54542, -0.034385] },
+    "sheet": { "grid": { "size": [0.14746, 0.054197], "resolution": [14, 21], "origin": [-0.0064094, )" +
+                                                          std::to_string(height) + R"(, -0.034385] },
                "material": { "density": 0.057592, "bending_stiffness": 9.0359e-05, "yield_curvature": 68.555,
                              "weakening": 1.7427, "friction": 0.96 },
                "systems": ["stretch", "bend"] },
-    "pins": [ { "corner": "top-right" }, { "corner": "bottom-left" }, { "corner": "bottom-right" } ],)") +
-         (handle ? R"("handles": [ { "corner": "top-left", "keys": [ { "t": 0, "offset": [0, 0, 0] },
-                                                           { "t": 0.1, "offset": [0, 0.01, 0] } ] } ],)"
-                 : "") +
-         R"("solver": { "dt": 0.0041667, "substeps": 1, "iterations": 16, "method": "jacobi", "damping": 0,
-                  "max_substep_factor": 16 } })";
+    "pins": [ { "corner": "top-right" }, { "corner": "bottom-left" }, { "corner": "bottom-right" } ],
+    "handles": )" + handles + R"(,
+    "solver": { "dt": 0.0041667, "substeps": 1, "iterations": 16, "method": "jacobi", "damping": 0,
+                "max_substep_factor": 16 } })"));
 }
 }  // namespace
 
 TEST_CASE("adaptive substeps: a raised step no driver moves ends with no more energy than it started with",
           "[physics][adaptive]") {
   test::TempDir dir;
-  const Scene scene = loadScene(dir.write("three_corners.json", threeCorners(false)));
+  const Scene scene = threeCorners(dir, "[]");
   World world;
   const SheetId sheet = buildWorld(scene, world);
   const auto mechanical = [&] {
@@ -155,26 +163,51 @@ TEST_CASE("adaptive substeps: a raised step no driver moves ends with no more en
     const StepProfile& p = world.lastStepProfile();
     const double after = mechanical();
     highest = std::max(highest, after);
-    if (!p.energyBounds) continue;
-    ++bounded;
-    CHECK(p.substeps > 1);  // only raised steps are bounded
-    // Scaled down to the step's start, or to rest where the positions alone rose past it.
+    bounded += p.energyBounded;
+    if (p.substeps == 1) {
+      CHECK_FALSE(p.energyBounded);  // only raised steps are bounded
+      continue;
+    }
+    // A raised step ends with no more energy than it started with, or at rest where its
+    // positions alone rose past it.
     CHECK((after <= before + 1e-9 || world.measure(sheet).kineticEnergy == 0));
   }
   CHECK(bounded > 0);
   CHECK(highest - start < 7.1e-6);
 }
 
-TEST_CASE("adaptive substeps: a step a handle moves in is not bounded", "[physics][adaptive]") {
+TEST_CASE("adaptive substeps: a handle moving in a step leaves it unbounded, one letting go at rest is no gain",
+          "[physics][adaptive]") {
   test::TempDir dir;
-  const Scene scene = loadScene(dir.write("three_corners_driven.json", threeCorners(true)));
-  World world;
-  buildWorld(scene, world);
-  int raised = 0;
-  for (int64_t k = 0; k < scene.steps; ++k) {
-    REQUIRE(world.step(scene.dt).ok());
-    raised += world.lastStepProfile().substeps > 1;
-    CHECK(world.lastStepProfile().energyBounds == 0);
+  {
+    World world;
+    const Scene scene = threeCorners(dir, R"([ { "corner": "top-left", "keys": [ { "t": 0, "offset": [0, 0, 0] },
+                                                                      { "t": 0.1, "offset": [0, 0.01, 0] } ] } ])");
+    buildWorld(scene, world);
+    int raised = 0;
+    for (int64_t k = 0; k < scene.steps; ++k) {
+      REQUIRE(world.step(scene.dt).ok());
+      raised += world.lastStepProfile().substeps > 1;
+      CHECK_FALSE(world.lastStepProfile().energyBounded);
+    }
+    CHECK(raised > 0);
   }
-  CHECK(raised > 0);
+  // A resting handle lets go at 0.03 s, inside a raised step, with the sheet 3 m up: the
+  // corner's own energy counts at the step's start as at its end (with the mass it gets
+  // back), or its weight times 3 m would read as a gain and stop the sheet dead.
+  World world;
+  const Scene scene = threeCorners(dir, R"([ { "corner": "top-left", "keys": [ { "t": 0, "offset": [0, 0, 0] } ],
+                                                "release": 0.03 } ])", 3.0);
+  buildWorld(scene, world);
+  bool released = false;
+  for (int64_t k = 0; k < scene.steps && !released; ++k) {
+    const double t0 = world.time();
+    REQUIRE(world.step(scene.dt).ok());
+    if (world.time() < 0.03) continue;
+    INFO("the step from " << t0 << " s");
+    released = true;
+    CHECK(world.lastStepProfile().substeps > 1);
+    CHECK_FALSE(world.lastStepProfile().energyBounded);
+  }
+  CHECK(released);
 }

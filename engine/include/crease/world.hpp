@@ -61,7 +61,8 @@ struct SolverSettings {
   // while no handle or box moves may not end with more kinetic, gravitational and stretch
   // energy than it started with (the sag the coarser solve left would snap back): its
   // velocities are scaled down until it does not. Costs a copy of the state and a pass over
-  // the edges a step, and two passes over the particles on a bounded step.
+  // the edges a step; such a raised step sums its energy at its start and end (a pass over
+  // the particles and the compliant edges each time) and one more pass to scale.
   int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
   float strainLimit = 0.05f;         // > 0
 };
@@ -134,9 +135,9 @@ struct StepProfile {
   // Times the step was taken again (adaptive substeps: with twice the substeps, or at the
   // count before once doubling stopped helping); the timings and counts above sum every try.
   int retries = 0;
-  // 1 when the step, taken above the set count with no driver moving, would have ended with
-  // more energy than it started with, and its velocities were scaled down (adaptive substeps).
-  int energyBounds = 0;
+  // The step, taken above the set count with no driver moving, would have ended with more
+  // energy than it started with, and its velocities were scaled down (adaptive substeps).
+  bool energyBounded = false;
   int64_t plasticEvents = 0;                 // yield events: stencils whose plastic curvature moved, summed over substeps
 };
 
