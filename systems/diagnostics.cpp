@@ -29,6 +29,7 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
   if (mass > 0) {  // L about the centre of mass = sum m x x v - c x P
     const Vec3d l = moment - (centre / mass).cross(momentum);
     m.angularMomentum = {float(l.x()), float(l.y()), float(l.z())};
+    m.momentum = {float(momentum.x()), float(momentum.y()), float(momentum.z())};
   }
   for (uint32_t i = begin; i < end; ++i) {
     if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite()) m.finite = false;

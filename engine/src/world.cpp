@@ -4,6 +4,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/partitioner.h>
 
+#include <Eigen/LU>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -921,11 +923,7 @@ static bool driversMove(const WorldState& w, double t0, double t1) {
   return false;
 }
 
-struct BoundedEnergy {
-  double total = 0, kinetic = 0;  // J
-};
-
-// Kinetic, gravitational and compliant edges' stretch energy of the world, summed in double
+// A sheet's kinetic, gravitational and compliant edges' stretch energy (J), summed in double
 // in a fixed order. A handle's particles count with the masses it gives back when it lets go,
 // held or not, so the sum covers the same particles at a step's start and end whenever the
 // handle lets go. Plain PBD projects every edge whole, whatever its compliance: its edges store
@@ -933,45 +931,94 @@ struct BoundedEnergy {
 // in-plane strain too, and a strained sheet reads as holding hundreds of times its
 // mechanical energy there (random scene 785: 0.34 J against 0.0015), which a bound that
 // counted it would let the snap turn into motion.
-static BoundedEnergy boundedEnergy(const WorldState& w) {
+static double boundedEnergy(const WorldState& w, const SheetRecord& sheet) {
   const ParticleStore& ps = w.particles;
+  const uint32_t begin = sheet.particleBegin, end = sheet.particleBegin + sheet.particleCount;
   const Vec3d g = w.gravity.cast<double>();
-  BoundedEnergy e;
-  const auto add = [&](size_t i, float inverseMass) {
-    const double m = 1.0 / double(inverseMass), kinetic = 0.5 * m * ps.velocity[i].cast<double>().squaredNorm();
-    e.kinetic += kinetic;
-    e.total += kinetic - m * ps.position[i].cast<double>().dot(g);
+  double e = 0;
+  const auto add = [&](uint32_t i, float inverseMass) {
+    e += (0.5 * ps.velocity[i].cast<double>().squaredNorm() - ps.position[i].cast<double>().dot(g)) / double(inverseMass);
   };
-  for (size_t i = 0; i < ps.size(); ++i)
+  for (uint32_t i = begin; i < end; ++i)
     if (ps.inverseMass(i) > 0) add(i, ps.inverseMass(i));
   for (const HandleState& h : w.handles)
     if (h.driving)
       for (size_t k = 0; k < h.particles.size(); ++k)
-        if (h.releasedInverseMass[k] > 0) add(h.particles[k], h.releasedInverseMass[k]);
+        if (h.particles[k] >= begin && h.particles[k] < end && h.releasedInverseMass[k] > 0)
+          add(h.particles[k], h.releasedInverseMass[k]);
   if (w.solver.method == SolverMethod::kPbd || !w.edges.compliant()) return e;
   for (size_t k = 0; k < w.edges.size(); ++k) {
-    if (!(w.edges.compliance[k] > 0)) continue;
     const auto [a, b] = w.edges.particles[k];
+    if (a < begin || a >= end || !(w.edges.compliance[k] > 0)) continue;
     const double stretch = (ps.position[a].cast<double>() - ps.position[b].cast<double>()).norm() - w.edges.restLength[k];
-    e.total += 0.5 * stretch * stretch / double(w.edges.compliance[k]);
+    e += 0.5 * stretch * stretch / double(w.edges.compliance[k]);
   }
   return e;
+}
+
+static void saveStepStartEnergy(WorldState& w) {
+  w.stepStartEnergy.resize(w.sheets.size());
+  for (size_t k = 0; k < w.sheets.size(); ++k) w.stepStartEnergy[k] = boundedEnergy(w, w.sheets[k]);
 }
 
 // A finer solve holds the edges closer to their length than the coarser one before it, so
 // where a raise follows strained steps the sag they left snaps back, and that motion is
 // energy no force put in. A step taken above the set count with no driver moving may not
-// end with more energy than it started with: the free particles' velocities are scaled
-// down until it does not (or to rest, where the snap lifted the sheet past it).
-static void boundRaisedStepEnergy(WorldState& w, double startEnergy) {
-  const BoundedEnergy end = boundedEnergy(w);
-  const double excess = end.total - startEnergy;
-  if (!(excess > 0)) return;
-  const float scale = end.kinetic > excess ? float(std::sqrt((end.kinetic - excess) / end.kinetic)) : 0.0f;
+// leave a sheet with more energy than it started with, and its free particles' velocities are
+// scaled down until it does not. A sheet nothing holds (no pinned or driven particle) keeps
+// its rigid motion, the velocity of its centre of mass and its spin (omega = I^-1 L), since
+// the snap is deformation and its momentum and angular momentum are conserved: a falling
+// sheet falls as fast. A held sheet's momentum is the pins', and all of its motion is scaled.
+// Where even no motion left would not do (the snap lifted the sheet), the scaled part stops.
+static void boundRaisedStepEnergy(WorldState& w) {
   ParticleStore& ps = w.particles;
-  for (size_t i = 0; i < ps.size(); ++i)
-    if (ps.inverseMass(i) > 0) ps.velocity[i] *= scale;
-  w.profile.energyBounded = true;
+  for (size_t k = 0; k < w.sheets.size(); ++k) {
+    const SheetRecord& sheet = w.sheets[k];
+    const double excess = boundedEnergy(w, sheet) - w.stepStartEnergy[k];
+    if (!(excess > 0)) continue;
+    const uint32_t begin = sheet.particleBegin, end = sheet.particleBegin + sheet.particleCount;
+    double mass = 0;
+    bool held = false;
+    Vec3d centre = Vec3d::Zero(), momentum = Vec3d::Zero();
+    for (uint32_t i = begin; i < end; ++i) {
+      if (!(ps.inverseMass(i) > 0)) {
+        held = true;
+        continue;
+      }
+      const double m = 1.0 / double(ps.inverseMass(i));
+      mass += m;
+      centre += m * ps.position[i].cast<double>();
+      momentum += m * ps.velocity[i].cast<double>();
+    }
+    if (!(mass > 0)) continue;
+    if (held) momentum.setZero();
+    centre /= mass;
+    const Vec3d velocity = momentum / mass;
+    Vec3d spin = Vec3d::Zero();  // angular momentum about the centre
+    Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
+    double kinetic = 0;
+    for (uint32_t i = begin; i < end; ++i) {
+      if (!(ps.inverseMass(i) > 0)) continue;
+      const double m = 1.0 / double(ps.inverseMass(i));
+      const Vec3d r = ps.position[i].cast<double>() - centre, v = ps.velocity[i].cast<double>();
+      kinetic += 0.5 * m * v.squaredNorm();
+      if (held) continue;
+      spin += m * r.cross(v);
+      inertia += m * (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose());
+    }
+    // A sheet too thin in some direction to spin about it (a line of free particles) keeps
+    // only its centre's motion.
+    const Eigen::FullPivLU<Eigen::Matrix3d> lu(inertia);
+    const Vec3d omega = !held && lu.rank() == 3 ? Vec3d(lu.solve(spin)) : Vec3d::Zero();
+    const double deformation = kinetic - 0.5 * mass * velocity.squaredNorm() - 0.5 * omega.dot(spin);
+    const double scale = deformation > excess ? std::sqrt((deformation - excess) / deformation) : 0.0;
+    for (uint32_t i = begin; i < end; ++i) {
+      if (!(ps.inverseMass(i) > 0)) continue;
+      const Vec3d rigid = velocity + omega.cross(ps.position[i].cast<double>() - centre);
+      ps.velocity[i] = (rigid + scale * (ps.velocity[i].cast<double>() - rigid)).cast<float>();
+    }
+    w.profile.energyBounded = true;
+  }
 }
 
 static int adaptiveStep(WorldState& w, float dt) {
@@ -983,13 +1030,14 @@ static int adaptiveStep(WorldState& w, float dt) {
     return maxEdgeStrain(w);
   };
   const bool closed = !driversMove(w, w.time, w.time + dt);
-  double startEnergy = closed && n > solver.substeps ? boundedEnergy(w).total : NAN;
+  bool startEnergySaved = closed && n > solver.substeps;
+  if (startEnergySaved) saveStepStartEnergy(w);
   saveStepStart(w);
   float strain = take();
   for (float before = INFINITY; !(strain <= solver.strainLimit) && !w.substepsHeld && n < most;) {
     restoreStepStart(w);
     ++w.profile.retries;
-    if (closed && std::isnan(startEnergy)) startEnergy = boundedEnergy(w).total;
+    if (closed && !startEnergySaved) saveStepStartEnergy(w), startEnergySaved = true;
     if (strain > 0.9f * before) {  // doubling cut the strain by under a tenth: back to the count before
       n /= 2;
       w.substepsHeld = 1;
@@ -1000,7 +1048,7 @@ static int adaptiveStep(WorldState& w, float dt) {
     n = int(std::min<int64_t>(2 * int64_t(n), most));
     strain = take();
   }
-  if (closed && n > solver.substeps) boundRaisedStepEnergy(w, startEnergy);
+  if (closed && n > solver.substeps) boundRaisedStepEnergy(w);
   if (strain <= solver.strainLimit) w.substepsHeld = 0;
   w.substepsNow = strain < 0.25f * solver.strainLimit ? std::max(n / 2, solver.substeps) : n;
   return n;

@@ -114,6 +114,7 @@ class WorldState {
   int32_t substepsHeld = 0;  // 1: doubling stopped helping; no more tries until a step ends under the limit
   std::vector<float> strainScratch;  // one maximum per block of edges
   std::vector<std::byte> stepStart;   // the dynamic state at the step's start (adaptive substeps)
+  std::vector<double> stepStartEnergy;  // J, each sheet's at the step's start (adaptive substeps' energy bound)
   int threads = 1;
   size_t maxParticles = 4'000'000;
   double time = 0.0;

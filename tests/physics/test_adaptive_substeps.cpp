@@ -211,3 +211,50 @@ TEST_CASE("adaptive substeps: a handle moving in a step leaves it unbounded, one
   }
   CHECK(released);
 }
+
+TEST_CASE("adaptive substeps: the energy bound keeps a free sheet's momentum and spin", "[physics][adaptive]") {
+  // A free sheet dropped half over a ledge: its overhang swings down and strains the edges at
+  // the ledge's rim, and raised steps that would gain energy are bounded. Against the same step
+  // at the same count without the bound, a bounded step has the same positions, less kinetic
+  // energy and the same momentum and angular momentum: only the deformation's motion is cut.
+  test::TempDir dir;
+  const Scene scene = loadScene(dir.write("ledge.json", R"({
+    "duration": 0.5,
+    "sheet": { "grid": { "size": [0.2, 0.2], "resolution": [21, 21], "origin": [0, 0.5, 0] },
+               "systems": ["stretch", "bend", "box_collision"] },
+    "boxes": [ { "min": [-0.5, -0.1, -0.5], "max": [0.1, 0.4, 0.5], "friction": 0.5 } ],
+    "solver": { "substeps": 1, "iterations": 2, "max_substep_factor": 16 } })"));
+  World world, fresh;
+  const SheetId sheet = buildWorld(scene, world);
+  buildWorld(scene, fresh);
+  SolverSettings fixed = scene.solver;
+  fixed.maxSubstepFactor = 1;
+  std::vector<std::byte> before(world.snapshotSize());
+  int bounded = 0;
+  const auto close = [](Vec3 a, Vec3 b, double scale) {
+    return std::abs(a.x - b.x) <= scale && std::abs(a.y - b.y) <= scale && std::abs(a.z - b.z) <= scale;
+  };
+  for (int64_t k = 0; k < scene.steps; ++k) {
+    INFO("step " << k);
+    REQUIRE(world.snapshot(before).ok());
+    REQUIRE(world.step(scene.dt).ok());
+    const StepProfile p = world.lastStepProfile();
+    if (!p.energyBounded) continue;
+    ++bounded;
+    fixed.substeps = p.substeps;
+    REQUIRE(fresh.setSolver(fixed).ok());
+    REQUIRE(fresh.restore(before).ok());
+    REQUIRE(fresh.step(scene.dt).ok());
+    const SheetMeasures a = world.measure(sheet), b = fresh.measure(sheet);
+    CHECK(world.stateHash() == fresh.stateHash());
+    CHECK(a.kineticEnergy < b.kineticEnergy);
+    const double p0 = std::sqrt(double(b.momentum.x) * b.momentum.x + double(b.momentum.y) * b.momentum.y +
+                                double(b.momentum.z) * b.momentum.z);
+    const double l0 = std::sqrt(double(b.angularMomentum.x) * b.angularMomentum.x +
+                                double(b.angularMomentum.y) * b.angularMomentum.y +
+                                double(b.angularMomentum.z) * b.angularMomentum.z);
+    CHECK(close(a.momentum, b.momentum, 1e-5 * p0 + 1e-12));
+    CHECK(close(a.angularMomentum, b.angularMomentum, 1e-4 * l0 + 1e-14));
+  }
+  CHECK(bounded > 0);
+}

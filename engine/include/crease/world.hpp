@@ -58,11 +58,13 @@ struct SolverSettings {
   // it stops helping, the step is taken at the count before and later steps hold it until
   // one ends under the limit (or setSolver). The next step starts from the count that held,
   // or half of it after a step under a quarter of the limit. A step taken above `substeps`
-  // while no handle or box moves may not end with more kinetic, gravitational and stretch
-  // energy than it started with (the sag the coarser solve left would snap back): its
-  // velocities are scaled down until it does not. Costs a copy of the state and a pass over
-  // the edges a step; such a raised step sums its energy at its start and end (a pass over
-  // the particles and the compliant edges each time) and one more pass to scale.
+  // while no handle or box moves may not leave a sheet with more kinetic, gravitational and
+  // stretch energy than it started with (the sag the coarser solve left would snap back): its
+  // velocities are scaled down until it does not, all of them on a sheet pins or handles
+  // hold, and apart from its rigid motion on a free one. Costs a copy of the state and a
+  // pass over the edges a step; such a raised step sums its energy at its start and end (a
+  // pass over the particles and the compliant edges each time) and, to scale, three more over
+  // the particles.
   int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
   float strainLimit = 0.05f;         // > 0
 };
@@ -117,6 +119,7 @@ struct SheetMeasures {
   double boxPenetration = 0;   // m, the deepest any free particle is inside a box (pins may be)
   double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
   double maxSpeed = 0;         // m/s
+  Vec3 momentum;               // of the free particles, kg m/s
   Vec3 angularMomentum;        // about the sheet's centre of mass (free particles), kg m^2/s
   double maxPlasticCurvature = 0;  // max |k_p - k_rest|, 1/m
   double maxDamage = 0;            // max delta
