@@ -1037,7 +1037,10 @@ static int adaptiveStep(WorldState& w, float dt) {
   for (float before = INFINITY; !(strain <= solver.strainLimit) && !w.substepsHeld && n < most;) {
     restoreStepStart(w);
     ++w.profile.retries;
-    if (closed && !startEnergySaved) saveStepStartEnergy(w), startEnergySaved = true;
+    if (closed && !startEnergySaved) {
+      saveStepStartEnergy(w);
+      startEnergySaved = true;
+    }
     if (strain > 0.9f * before) {  // doubling cut the strain by under a tenth: back to the count before
       n /= 2;
       w.substepsHeld = 1;
