@@ -898,7 +898,8 @@ static void restoreStepStart(WorldState& w) {
 // A step with adaptive substeps (SolverSettings); returns the count it took, and the profile
 // sums every try. The step is taken at the count the last one settled on; if it ends
 // strained past the limit, it is taken again from its start with twice the substeps, up to
-// the most, for as long as doubling cuts the strain by a tenth or more. A strain that finer
+// the most, for as long as doubling cuts the strain by a tenth or more; where a doubling
+// stops helping and no driver moves, the most is tried once (below). A strain that finer
 // steps do not reduce (a handle pulling the sheet beyond its reach) is not the time step's,
 // and finer steps only shake it harder: the step is taken once more at the count that did as
 // well, and the steps after it hold that count, trying no more, until one ends under the
@@ -1034,15 +1035,31 @@ static int adaptiveStep(WorldState& w, float dt) {
   if (startEnergySaved) saveStepStartEnergy(w);
   saveStepStart(w);
   float strain = take();
-  for (float before = INFINITY; !(strain <= solver.strainLimit) && !w.substepsHeld && n < most;) {
+  const float first = strain;
+  const auto retry = [&] {
     restoreStepStart(w);
     ++w.profile.retries;
     if (closed && !startEnergySaved) {
       saveStepStartEnergy(w);
       startEnergySaved = true;
     }
-    if (strain > 0.9f * before) {  // doubling cut the strain by under a tenth: back to the count before
-      n /= 2;
+  };
+  for (float before = INFINITY; !(strain <= solver.strainLimit) && !w.substepsHeld && n < most;) {
+    retry();
+    if (strain > 0.9f * before) {  // doubling cut the strain by under a tenth
+      const int previous = n / 2;
+      // An impact converges slowly at first (a sheet dropped on a post: 2 substeps cut its
+      // strain 2% below 1, 16 cut it 70%), so the most is tried once before giving up; but
+      // only where no driver moves and the energy bound holds what the raise would add (a
+      // handle pulling a sheet beyond reach gains energy at the most: 3 of the 200 random
+      // scenes gained more than the stress suite allows).
+      if (closed) {
+        n = most;
+        strain = take();
+        if (strain <= 0.9f * first) break;
+        retry();
+      }
+      n = previous;  // no count helps: back to the one that did as well, and hold it
       w.substepsHeld = 1;
       strain = take();
       break;

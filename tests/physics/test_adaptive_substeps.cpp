@@ -258,3 +258,22 @@ TEST_CASE("adaptive substeps: the energy bound keeps a free sheet's momentum and
   }
   CHECK(bounded > 0);
 }
+
+TEST_CASE("adaptive substeps: a sheet dropped on a post tries the most before it gives up", "[physics][adaptive]") {
+  // The sheet lands on a 4 cm post at 3 m/s. From the impact step's start, 2 substeps cut the
+  // strain 2% below 1 substep's, 16 cut it 70%: one doubling judges too soon.
+  test::TempDir dir;
+  const auto file = dir.write("post.json", R"({
+    "duration": 1.0,
+    "sheet": { "grid": { "size": [0.2, 0.2], "resolution": [21, 21], "origin": [0, 1.0, 0] },
+               "systems": ["stretch", "bend", "box_collision"] },
+    "boxes": [ { "min": [0.08, 0.0, 0.08], "max": [0.12, 0.5, 0.12] } ],
+    "solver": { "substeps": 1, "iterations": 2, "max_substep_factor": 16 } })");
+  RunOptions options;
+  const Metrics adaptive = runScene(loadScene(file), options);
+  const Metrics fixed = runScene(loadScene(file, {"solver.max_substep_factor=1"}), options);
+  REQUIRE(adaptive.finite);
+  CHECK(fixed.peakEdgeStrain > 10);  // torn: the sheet slides off the post in strips (22 measured)
+  CHECK(adaptive.peakEdgeStrain < 1);
+  CHECK(adaptive.maxSubsteps == 16);
+}

@@ -55,8 +55,9 @@ struct SolverSettings {
   // that ends with an edge strained more than strainLimit (|L'/L - 1|, edges with a free end
   // that the solve holds rigid) is taken again from its start with twice the substeps, up
   // to substeps x maxSubstepFactor, while doubling cuts the strain by a tenth or more; where
-  // it stops helping, the step is taken at the count before and later steps hold it until
-  // one ends under the limit (or setSolver). The next step starts from the count that held,
+  // it stops helping, the most is tried once if no handle or box moves in the step, and kept
+  // if it cuts the first try's strain by a tenth; otherwise the step is taken at the count
+  // before and later steps hold it until one ends under the limit (or setSolver). The next step starts from the count that held,
   // or half of it after a step under a quarter of the limit. A step taken above `substeps`
   // while no handle or box moves may not leave a sheet with more kinetic, gravitational and
   // stretch energy than it started with (the sag the coarser solve left would snap back): its
