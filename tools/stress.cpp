@@ -68,8 +68,10 @@ std::vector<StressRow> loadStressSuite(const std::filesystem::path& file) {
     if (!r.is_object()) fail(k, "must be an object");
     for (const auto& item : r.items())
       if (item.key() != "name" && item.key() != "scene" && item.key() != "set" && item.key() != "max_edge_strain" &&
-          item.key() != "peak_edge_strain" && item.key() != "known_failure")
-        fail(k, item.key() + ": unknown field (known here: name, scene, set, max_edge_strain, peak_edge_strain, known_failure)");
+          item.key() != "peak_edge_strain" && item.key() != "rms_edge_strain" && item.key() != "known_failure")
+        fail(k, item.key() +
+                    ": unknown field (known here: name, scene, set, max_edge_strain, peak_edge_strain, rms_edge_strain, "
+                    "known_failure)");
     if (!r.contains("name") || !r["name"].is_string() || !r.contains("scene") || !r["scene"].is_string())
       fail(k, "needs a name and a scene (strings)");
     StressRow row;
@@ -88,7 +90,8 @@ std::vector<StressRow> loadStressSuite(const std::filesystem::path& file) {
       row.knownFailure = r["known_failure"];
     }
     for (const auto& [key, limit] : {std::pair{"max_edge_strain", &row.limits.maxEdgeStrain},
-                                     std::pair{"peak_edge_strain", &row.limits.peakEdgeStrain}}) {
+                                     std::pair{"peak_edge_strain", &row.limits.peakEdgeStrain},
+                                     std::pair{"rms_edge_strain", &row.limits.rmsEdgeStrain}}) {
       if (!r.contains(key)) continue;
       if (!r[key].is_number() || !(r[key].get<double>() > 0)) fail(k, std::string(key) + ": must be a positive number");
       *limit = r[key];
@@ -147,6 +150,8 @@ std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, co
     out.push_back("end strain " + number(m.maxEdgeStrain) + " (> " + number(limits.maxEdgeStrain) + ")");
   if (m.peakEdgeStrain > limits.peakEdgeStrain)
     out.push_back("peak strain " + number(m.peakEdgeStrain) + " (> " + number(limits.peakEdgeStrain) + ")");
+  if (m.rmsEdgeStrain > limits.rmsEdgeStrain)
+    out.push_back("RMS strain " + number(m.rmsEdgeStrain) + " (> " + number(limits.rmsEdgeStrain) + ")");
   return out;
 }
 

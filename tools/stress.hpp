@@ -13,17 +13,19 @@
 
 namespace crease {
 
-// What a run may not exceed. Edge strains are |L'/L - 1|: at the end of the run, and the
-// largest after any step.
+// What a run may not exceed. Edge strains are |L'/L - 1|: the largest at the end of the run,
+// the largest after any step, and the root mean square at the end (for a compliant sheet,
+// whose own weight stretches it).
 struct StressLimits {
   double maxEdgeStrain = 0.05;
   double peakEdgeStrain = 1.0;
   bool selfIntersections = true;  // with self-collision on, none may intersect
+  double rmsEdgeStrain = INFINITY;
 };
 
 // Surviving is less than passing: finite, never inside a box, and no energy gained (strain
 // and self-intersections are not judged). Every run must survive.
-constexpr StressLimits kSurvivalLimits{INFINITY, INFINITY, false};
+constexpr StressLimits kSurvivalLimits{INFINITY, INFINITY, false, INFINITY};
 
 // A row of tools/scenes/stress/suite.json: a scene file, overrides and its limits.
 struct StressRow {

@@ -85,16 +85,21 @@ TEST_CASE("box: a sheet falling onto a kinematic box lid moving up is pushed, ne
   for (const Vec3& p : x) CHECK(p.y >= 0.3f);  // carried on the box's top face, not left below it
 }
 
-TEST_CASE("fast_box: a thin box swept through a hanging sheet at 20 m/s pushes it and never passes through",
+TEST_CASE("fast_box: a thin box swept through a hanging sheet at 20 and 50 m/s pushes it and never passes through",
           "[physics][box]") {
-  const Scene scene = loadScene(test::scenePath("fast_box.json"));
+  // 0.2 m in 0.01 s, and the stress suite's 0.5 m in 0.01 s (most of it inside one substep),
+  // both stopping 1 cm past the sheet's plane.
+  const std::string name = GENERATE(std::string("fast_box.json"), std::string("stress/fast_box_50.json"));
+  INFO(name);
+  const Scene scene = loadScene(test::scenePath(name));
   World world;
   const SheetId id = buildWorld(scene, world);
   REQUIRE(scene.boxes.size() == 1);
   const BoxDesc& box = scene.boxes[0];
-  const float sweep = box.keys.back().offset.z;  // 0.2 m in 0.01 s
+  const float sweep = box.keys.back().offset.z;
   std::vector<Vec3> x(world.particleCount(id));
   bool swept = false;
+  int64_t inPath = 0;  // particle checks in the box's footprint after the sweep
   for (int64_t k = 0; k < scene.steps; ++k) {
     REQUIRE(world.step(scene.dt).ok());
     if (world.time() < box.keys.back().time) continue;
@@ -103,10 +108,12 @@ TEST_CASE("fast_box: a thin box swept through a hanging sheet at 20 m/s pushes i
     for (const Vec3& p : x) {
       const bool inFootprint = p.x > box.min.x && p.x < box.max.x && p.y > box.min.y && p.y < box.max.y;
       if (!inFootprint) continue;
+      ++inPath;
       // Behind the box's final back face means it went through; inside means it is stuck in it.
       CHECK(p.z >= box.max.z + sweep);
     }
   }
   CHECK(swept);
+  CHECK(inPath > 0);
   CHECK(world.measure(id).maxEdgeStrain < 0.02);
 }

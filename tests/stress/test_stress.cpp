@@ -59,6 +59,13 @@ TEST_CASE("stress: the checks name what went wrong", "[stress]") {
   CHECK_THAT(failing([](Metrics& m) { m.maxSelfIntersections = 3; }), Contains("3 intersecting"));
   CHECK_THAT(failing([](Metrics& m) { m.maxEdgeStrain = 0.06; }), Contains("end strain 0.06"));
   CHECK_THAT(failing([](Metrics& m) { m.peakEdgeStrain = 1.5; }), Contains("peak strain 1.5"));
+  // RMS strain is judged only where a row sets a limit (the rubbery sheet).
+  Metrics stretched = good;
+  stretched.rmsEdgeStrain = 0.3;
+  CHECK(stressFailures(scene, stretched, {}).empty());
+  StressLimits rms;
+  rms.rmsEdgeStrain = 0.23;
+  CHECK_THAT(joinFailures(stressFailures(scene, stretched, rms)), Contains("RMS strain 0.3 (> 0.23)"));
   // Swing: a 0.2 m paper square (3.2 g) under 9.81 m/s^2, diagonal 0.283 m: 1% is 8.9e-5 J.
   CHECK(failing([](Metrics& m) { m.maxMechanicalEnergyGain = 8e-5; }).empty());
   CHECK_THAT(failing([](Metrics& m) { m.maxMechanicalEnergyGain = 1e-4; }), Contains("energy +"));
@@ -87,6 +94,8 @@ TEST_CASE("stress: a malformed suite names the row and the field", "[stress][inp
   CHECK_THAT(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "colour": 1}]})"), Contains("rows[0]: colour"));
   CHECK_THAT(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "max_edge_strain": -1}]})"),
              Contains("rows[0]: max_edge_strain"));
+  CHECK_THAT(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "rms_edge_strain": "high"}]})"),
+             Contains("rows[0]: rms_edge_strain"));
   CHECK_THAT(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "known_failure": ""}]})"), Contains("known_failure"));
   CHECK(errorOf(R"({"rows": [{"name": "a", "scene": "s.json", "set": ["solver.iterations=3"]}]})").empty());
 }
