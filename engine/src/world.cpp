@@ -102,16 +102,24 @@ SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
 
 // The banded layout of a colouring (SweepRanges) and the store order that realises it, or
 // false when some constraint reaches past the next band (the caller then uses one band).
+// Constraints marked `late` (if any) go to the late set, after the overflow.
 template <size_t N>
-bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> constraints, uint32_t bandSize,
-                  int bands, SweepRanges* ranges, std::vector<uint32_t>* order) {
+bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> constraints,
+                  std::span<const uint8_t> late, uint32_t bandSize, int bands, SweepRanges* ranges,
+                  std::vector<uint32_t>* order) {
   const int evenBands = (bands + 1) / 2;
   const auto slotOf = [&](uint32_t band) { return band % 2 == 0 ? band / 2 : uint32_t(evenBands) + band / 2; };
   const uint32_t colours = uint32_t(c.colours), overflowKey = uint32_t(bands) * colours;
+  const bool hasLate = std::find(late.begin(), late.end(), uint8_t(1)) != late.end();
+  const uint32_t lateKey = overflowKey + (c.hasOverflow ? 1 : 0);
   std::vector<uint32_t> key(constraints.size());
   for (size_t r = 0; r + 1 < c.colourStart.size(); ++r)
     for (uint32_t k = c.colourStart[r]; k < c.colourStart[r + 1]; ++k) {
       const uint32_t i = c.order[k];
+      if (!late.empty() && late[i]) {
+        key[i] = lateKey;
+        continue;
+      }
       if (int(r) >= c.colours) {
         key[i] = overflowKey;
         continue;
@@ -122,7 +130,7 @@ bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> c
       key[i] = slotOf(band) * colours + uint32_t(r);
     }
   // Counting sort by key, stable: within a range the constraints keep their order.
-  ranges->start.assign(overflowKey + (c.hasOverflow ? 2 : 1), 0);
+  ranges->start.assign(lateKey + (hasLate ? 2 : 1), 0);
   for (uint32_t k : key) ++ranges->start[k + 1];
   for (size_t r = 1; r < ranges->start.size(); ++r) ranges->start[r] += ranges->start[r - 1];
   std::vector<uint32_t> cursor(ranges->start.begin(), ranges->start.end() - 1);
@@ -130,6 +138,7 @@ bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> c
   for (uint32_t i = 0; i < key.size(); ++i) (*order)[cursor[key[i]]++] = i;
   ranges->colours = c.colours;
   ranges->hasOverflow = c.hasOverflow;
+  ranges->hasLate = hasLate;
   ranges->lowerBound = c.lowerBound;
   ranges->bands = bands;
   ranges->evenBands = evenBands;
@@ -153,11 +162,11 @@ std::vector<uint32_t> canonicalOrder(const std::vector<std::array<uint32_t, N>>&
 // Colours a store's constraints and lays them out in bands (falling back to one band).
 template <size_t N>
 SweepRanges layOut(std::span<const std::array<uint32_t, N>> constraints, std::span<const uint8_t> written,
-                   uint32_t bandSize, int bands, std::vector<uint32_t>* order) {
+                   std::span<const uint8_t> late, uint32_t bandSize, int bands, std::vector<uint32_t>* order) {
   const Colouring c = colourConstraints(constraints, written);
   SweepRanges ranges;
-  if (!bandedLayout<N>(c, constraints, bandSize, bands, &ranges, order))
-    bandedLayout<N>(c, constraints, UINT32_MAX, 1, &ranges, order);
+  if (!bandedLayout<N>(c, constraints, late, bandSize, bands, &ranges, order))
+    bandedLayout<N>(c, constraints, late, UINT32_MAX, 1, &ranges, order);
   return ranges;
 }
 
@@ -754,11 +763,19 @@ void bake(WorldState& w) {
     const int bands = w.banding ? int(std::min<size_t>(n / WorldState::kBandParticles, 1u << 16)) : 0;
     const uint32_t bandSize = bands >= WorldState::kMinBands ? uint32_t((n + bands - 1) / bands) : UINT32_MAX;
     const int bandCount = bands >= WorldState::kMinBands ? bands : 1;
+    // Gauss-Seidel leaves each constraint the error of the projections after it, about the same
+    // distance for every edge; on a 0.1 mm edge beside 2 cm ones (slivers) that read as 47%
+    // strain, most of it from the bending sweep. Edges under a quarter of their sheet's mean
+    // length are solved after the bending sweep instead, so they end each iteration exact.
+    std::vector<uint8_t> late(w.edges.size());
+    for (size_t e = 0; e < w.edges.size(); ++e)
+      late[e] = w.edges.restLength[e] < 0.25f * w.sheets[sheetOfParticle(w, w.edges.particles[e][0])].meanEdgeLength;
     std::vector<uint32_t> order;
-    w.stretchSweep = layOut(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written, bandSize, bandCount, &order);
+    w.stretchSweep = layOut(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written,
+                            std::span<const uint8_t>(late), bandSize, bandCount, &order);
     permute(order, w.edges.particles, w.edges.restLength);
     if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);
-    w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written, bandSize, bandCount, &order);
+    w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written, {}, bandSize, bandCount, &order);
     permute(order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
     if (ss.hasRestState())
       permute(order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
@@ -1160,6 +1177,8 @@ static void substep(WorldState& w, float h) {
       else
         solveBending(w.stencils, ps, b, e, complianceScale);
     });
+    if (const SweepRanges& r = w.stretchSweep; r.hasLate)
+      solveStretch(w.edges, ps, r.start[r.lateRange()], r.start[r.lateRange() + 1], complianceScale);
     if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
     if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
   }

@@ -77,15 +77,19 @@ struct IdSlots {
 // constraints of colour k, and the serial overflow set comes last. Band slots list the even
 // bands first: no two even (or odd) bands share a particle, so each half runs in parallel,
 // and a band's particles stay in cache through all its colours. One band = the flat layout.
+// The stretch sweep may end with one more range, the late set: edges much shorter than their
+// sheet's mean (slivers), solved in order after the bending sweep (see bake).
 struct SweepRanges {
   std::vector<uint32_t> start;  // range r is [start[r], start[r+1])
   int colours = 0;
   bool hasOverflow = false;
+  bool hasLate = false;
   int lowerBound = 0;  // the most constraints writing one particle
   int bands = 1, evenBands = 1;  // band slots [0, evenBands) are the even bands
 
   size_t range(int slot, int colour) const { return size_t(slot) * size_t(colours) + size_t(colour); }
   size_t overflowRange() const { return size_t(bands) * size_t(colours); }
+  size_t lateRange() const { return overflowRange() + (hasOverflow ? 1 : 0); }
 };
 
 class WorldState {

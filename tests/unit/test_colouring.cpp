@@ -8,6 +8,7 @@
 #include "engine/src/world_state.hpp"
 #include "systems/colouring_system.hpp"
 #include "test_support.hpp"
+#include "tools/scene.hpp"
 
 using namespace crease;
 
@@ -141,4 +142,35 @@ TEST_CASE("colouring: a rebake gives the same layout (the world's snapshots stay
   CHECK(s.edges.particles == edges);
   CHECK(s.stencils.particles == stencils);
   CHECK(w->restore(saved).ok());
+}
+
+TEST_CASE("colouring: edges under a quarter of their sheet's mean are solved last, and the slivers end exact",
+          "[unit][colouring][stress]") {
+  // Grids have no such edges: their layout and bits are as before.
+  const auto grid = gridWorld(GridPattern::kRegular, 21);
+  grid->info();  // bakes
+  CHECK_FALSE(grid->state().stretchSweep.hasLate);
+
+  // The stress suite's slivers: every other column 0.1 mm from its neighbour, 2 cm cells.
+  const Scene scene = loadScene(test::scenePath("stress/slivers.json"));
+  World world;
+  buildWorld(scene, world);
+  world.info();
+  const WorldState& s = world.state();
+  const SweepRanges& r = s.stretchSweep;
+  REQUIRE(r.hasLate);
+  REQUIRE(r.start.back() == s.edges.size());
+  const size_t lateBegin = r.start[r.lateRange()];
+  size_t shortEdges = 0;
+  for (size_t e = 0; e < s.edges.size(); ++e) {
+    const bool isShort = s.edges.restLength[e] < 1e-3f;
+    shortEdges += isShort;
+    CHECK(isShort == (e >= lateBegin));  // the late set is exactly the 0.1 mm edges
+  }
+  CHECK(shortEdges == 10 * 21);  // ten slivers, 21 rows
+
+  // Solved after the bending sweep, they end the run exact to 1.4%; in the colours they were
+  // at 47% (README "Stress suite").
+  World run;
+  CHECK(run.measure(test::runToEnd(scene, run)).maxEdgeStrain < 0.05);
 }
