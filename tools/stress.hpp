@@ -19,13 +19,14 @@ namespace crease {
 struct StressLimits {
   double maxEdgeStrain = 0.05;
   double peakEdgeStrain = 1.0;
-  bool selfIntersections = true;  // with self-collision on, none may intersect
   double rmsEdgeStrain = INFINITY;
+  bool selfIntersections = true;  // with self-collision on, none may intersect
 };
 
 // Surviving is less than passing: finite, never inside a box, and no energy gained (strain
 // and self-intersections are not judged). Every run must survive.
-constexpr StressLimits kSurvivalLimits{INFINITY, INFINITY, false, INFINITY};
+constexpr StressLimits kSurvivalLimits{
+    .maxEdgeStrain = INFINITY, .peakEdgeStrain = INFINITY, .rmsEdgeStrain = INFINITY, .selfIntersections = false};
 
 // A row of tools/scenes/stress/suite.json: a scene file, overrides and its limits.
 struct StressRow {

@@ -102,7 +102,7 @@ SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
 
 // The banded layout of a colouring (SweepRanges) and the store order that realises it, or
 // false when some constraint reaches past the next band (the caller then uses one band).
-// Constraints marked `late` (if any) go to the late set, after the overflow.
+// The colouring covers the constraints not marked `late`; those go to the late set, last.
 template <size_t N>
 bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> constraints,
                   std::span<const uint8_t> late, uint32_t bandSize, int bands, SweepRanges* ranges,
@@ -110,16 +110,14 @@ bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> c
   const int evenBands = (bands + 1) / 2;
   const auto slotOf = [&](uint32_t band) { return band % 2 == 0 ? band / 2 : uint32_t(evenBands) + band / 2; };
   const uint32_t colours = uint32_t(c.colours), overflowKey = uint32_t(bands) * colours;
-  const bool hasLate = std::find(late.begin(), late.end(), uint8_t(1)) != late.end();
+  const bool hasLate = c.order.size() < constraints.size();
   const uint32_t lateKey = overflowKey + (c.hasOverflow ? 1 : 0);
   std::vector<uint32_t> key(constraints.size());
+  for (size_t i = 0; i < late.size(); ++i)
+    if (late[i]) key[i] = lateKey;
   for (size_t r = 0; r + 1 < c.colourStart.size(); ++r)
     for (uint32_t k = c.colourStart[r]; k < c.colourStart[r + 1]; ++k) {
       const uint32_t i = c.order[k];
-      if (!late.empty() && late[i]) {
-        key[i] = lateKey;
-        continue;
-      }
       if (int(r) >= c.colours) {
         key[i] = overflowKey;
         continue;
@@ -159,11 +157,22 @@ std::vector<uint32_t> canonicalOrder(const std::vector<std::array<uint32_t, N>>&
   return order;
 }
 
-// Colours a store's constraints and lays them out in bands (falling back to one band).
+// Colours a store's constraints but the late ones and lays them out in bands (falling back
+// to one band).
 template <size_t N>
 SweepRanges layOut(std::span<const std::array<uint32_t, N>> constraints, std::span<const uint8_t> written,
                    std::span<const uint8_t> late, uint32_t bandSize, int bands, std::vector<uint32_t>* order) {
-  const Colouring c = colourConstraints(constraints, written);
+  Colouring c;
+  if (std::find(late.begin(), late.end(), uint8_t(1)) == late.end()) {
+    c = colourConstraints(constraints, written);
+  } else {
+    std::vector<std::array<uint32_t, N>> coloured;  // the others, and where each came from
+    std::vector<uint32_t> index;
+    for (uint32_t i = 0; i < constraints.size(); ++i)
+      if (!late[i]) coloured.push_back(constraints[i]), index.push_back(i);
+    c = colourConstraints(std::span<const std::array<uint32_t, N>>(coloured), written);
+    for (uint32_t& i : c.order) i = index[i];
+  }
   SweepRanges ranges;
   if (!bandedLayout<N>(c, constraints, late, bandSize, bands, &ranges, order))
     bandedLayout<N>(c, constraints, late, UINT32_MAX, 1, &ranges, order);
@@ -765,11 +774,15 @@ void bake(WorldState& w) {
     const int bandCount = bands >= WorldState::kMinBands ? bands : 1;
     // Gauss-Seidel leaves each constraint the error of the projections after it, about the same
     // distance for every edge; on a 0.1 mm edge beside 2 cm ones (slivers) that read as 47%
-    // strain, most of it from the bending sweep. Edges under a quarter of their sheet's mean
-    // length are solved after the bending sweep instead, so they end each iteration exact.
+    // strain, most of it from the bending sweep. Edges under kLateEdgeFraction of their sheet's
+    // mean length are solved in order after the bending sweep instead (the late set), last to
+    // move. Edges come in canonical order (by lower particle), so sheets come one after another.
     std::vector<uint8_t> late(w.edges.size());
-    for (size_t e = 0; e < w.edges.size(); ++e)
-      late[e] = w.edges.restLength[e] < 0.25f * w.sheets[sheetOfParticle(w, w.edges.particles[e][0])].meanEdgeLength;
+    for (size_t e = 0, k = 0; e < w.edges.size(); ++e) {
+      const uint32_t a = std::min(w.edges.particles[e][0], w.edges.particles[e][1]);
+      while (a >= w.sheets[k].particleBegin + w.sheets[k].particleCount) ++k;
+      late[e] = w.edges.restLength[e] < WorldState::kLateEdgeFraction * w.sheets[k].meanEdgeLength;
+    }
     std::vector<uint32_t> order;
     w.stretchSweep = layOut(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written,
                             std::span<const uint8_t>(late), bandSize, bandCount, &order);
@@ -1177,7 +1190,7 @@ static void substep(WorldState& w, float h) {
       else
         solveBending(w.stencils, ps, b, e, complianceScale);
     });
-    if (const SweepRanges& r = w.stretchSweep; r.hasLate)
+    if (const SweepRanges& r = w.stretchSweep; r.hasLate)  // slivers' edges (bake)
       solveStretch(w.edges, ps, r.start[r.lateRange()], r.start[r.lateRange() + 1], complianceScale);
     if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
     if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
@@ -1282,11 +1295,14 @@ WorldInfo World::info() const {
   };
   i.stretchOverflow = overflow(w.stretchSweep);
   i.bendOverflow = overflow(w.bendSweep);
-  const auto sizes = [&](const SweepRanges& r) {  // summed over bands, the overflow last
+  const SweepRanges& stretch = w.stretchSweep;
+  i.stretchLate = stretch.hasLate ? stretch.start[stretch.lateRange() + 1] - stretch.start[stretch.lateRange()] : 0;
+  const auto sizes = [&](const SweepRanges& r) {  // summed over bands, then the overflow, then the late set
     std::vector<uint32_t> out(r.colours, 0);
     for (int slot = 0; slot < r.bands; ++slot)
       for (int k = 0; k < r.colours; ++k) out[k] += r.start[r.range(slot, k) + 1] - r.start[r.range(slot, k)];
     if (r.hasOverflow) out.push_back(uint32_t(overflow(r)));
+    if (r.hasLate) out.push_back(r.start[r.lateRange() + 1] - r.start[r.lateRange()]);
     return out;
   };
   i.stretchColourSizes = sizes(w.stretchSweep);

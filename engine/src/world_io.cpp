@@ -67,7 +67,8 @@ std::vector<std::byte> serialize(WorldState& w) {
   return out;
 }
 
-// A colour per sweep range, cycling through a fixed palette; the serial overflow set is white.
+// A colour per sweep range, cycling through a fixed palette; the serial sets (the overflow,
+// the late set) are white.
 uint32_t rangeColour(size_t range, const SweepRanges& r) {
   static constexpr uint32_t kPalette[] = {0xe6194bff, 0x3cb44bff, 0xffe119ff, 0x4363d8ff, 0xf58231ff, 0x911eb4ff,
                                           0x46f0f0ff, 0xf032e6ff, 0xbcf60cff, 0xfabebeff, 0x008080ff, 0xe6beffff};

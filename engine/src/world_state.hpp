@@ -143,6 +143,10 @@ class WorldState {
   // given at least kMinBands of them; `banding = false` keeps the flat layout (benchmarks).
   static constexpr size_t kBandParticles = 4096;
   static constexpr int kMinBands = 4;
+  // Edges shorter than this fraction of their sheet's mean length form the stretch sweep's late
+  // set (bake): slivers (the stress suite's 0.1 mm beside 2 cm is 0.008), not merely stretched
+  // cells (a regular grid's short sides reach it at an aspect ratio of about 15).
+  static constexpr float kLateEdgeFraction = 0.1f;
   bool banding = true;
 };
 

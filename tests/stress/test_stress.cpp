@@ -71,7 +71,7 @@ TEST_CASE("stress: the checks name what went wrong", "[stress]") {
   CHECK_THAT(failing([](Metrics& m) { m.maxMechanicalEnergyGain = 1e-4; }), Contains("energy +"));
   // Survival ignores strain and crossings, never energy, boxes or finiteness.
   Metrics strained = good;
-  strained.maxEdgeStrain = strained.peakEdgeStrain = 50;
+  strained.maxEdgeStrain = strained.peakEdgeStrain = strained.rmsEdgeStrain = 50;
   strained.maxSelfIntersections = 10;
   CHECK(stressFailures(scene, strained, kSurvivalLimits).empty());
   strained.maxMechanicalEnergyGain = 1.0;

@@ -144,32 +144,44 @@ TEST_CASE("colouring: a rebake gives the same layout (the world's snapshots stay
   CHECK(w->restore(saved).ok());
 }
 
-TEST_CASE("colouring: edges under a quarter of their sheet's mean are solved last, and the slivers end exact",
+TEST_CASE("colouring: edges under a tenth of their sheet's mean are solved last, and the slivers end exact",
           "[unit][colouring][stress]") {
   // Grids have no such edges: their layout and bits are as before.
   const auto grid = gridWorld(GridPattern::kRegular, 21);
-  grid->info();  // bakes
+  CHECK(grid->info().stretchLate == 0);
   CHECK_FALSE(grid->state().stretchSweep.hasLate);
 
-  // The stress suite's slivers: every other column 0.1 mm from its neighbour, 2 cm cells.
+  // The stress suite's slivers (every other column 0.1 mm from its neighbour, 2 cm cells),
+  // alone and beside a 160 x 160 grid, which makes the world banded.
   const Scene scene = loadScene(test::scenePath("stress/slivers.json"));
-  World world;
-  buildWorld(scene, world);
-  world.info();
-  const WorldState& s = world.state();
-  const SweepRanges& r = s.stretchSweep;
-  REQUIRE(r.hasLate);
-  REQUIRE(r.start.back() == s.edges.size());
-  const size_t lateBegin = r.start[r.lateRange()];
-  size_t shortEdges = 0;
-  for (size_t e = 0; e < s.edges.size(); ++e) {
-    const bool isShort = s.edges.restLength[e] < 1e-3f;
-    shortEdges += isShort;
-    CHECK(isShort == (e >= lateBegin));  // the late set is exactly the 0.1 mm edges
+  for (const bool banded : {false, true}) {
+    INFO((banded ? "beside a grid" : "alone"));
+    World world;
+    buildWorld(scene, world);
+    SheetId other;
+    if (banded) REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(0.2f, 160)), &other).ok());
+    const WorldInfo info = world.info();
+    const WorldState& s = world.state();
+    const SweepRanges& r = s.stretchSweep;
+    REQUIRE(r.hasLate);
+    CHECK(r.bands == (banded ? 6 : 1));
+    checkLayout(s.edges.particles, r, s.pinned);
+    const size_t lateBegin = r.start[r.lateRange()];
+    CHECK(r.start[r.lateRange() + 1] == s.edges.size());
+    size_t shortEdges = 0;
+    for (size_t e = 0; e < s.edges.size(); ++e) {
+      const bool isShort = s.edges.restLength[e] < 1e-3f;
+      shortEdges += isShort;
+      CHECK(isShort == (e >= lateBegin));  // the late set is exactly the 0.1 mm edges
+    }
+    CHECK(shortEdges == 10 * 21);  // ten slivers, 21 rows
+    CHECK(info.stretchLate == shortEdges);
+    size_t counted = 0;
+    for (uint32_t n : info.stretchColourSizes) counted += n;
+    CHECK(counted == info.edges);
   }
-  CHECK(shortEdges == 10 * 21);  // ten slivers, 21 rows
 
-  // Solved after the bending sweep, they end the run exact to 1.4%; in the colours they were
+  // Solved after the bending sweep, they end the run 1.4% strained; in the colours they ended
   // at 47% (README "Stress suite").
   World run;
   CHECK(run.measure(test::runToEnd(scene, run)).maxEdgeStrain < 0.05);

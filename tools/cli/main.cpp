@@ -84,8 +84,9 @@ int main(int argc, char** argv) {
                 << "triangles  " << scene.sheet.triangles.size() << "\n"
                 << "edges      " << i.edges << " (stretch constraints)\n"
                 << "stencils   " << i.stencils << " (bending constraints)\n"
-                << "colours    stretch " << i.stretchColours << " + " << i.stretchOverflow
-                << " serial (lower bound " << i.stretchColourBound << "), bend " << i.bendColours << " + "
+                << "colours    stretch " << i.stretchColours << " + " << i.stretchOverflow << " serial"
+                << (i.stretchLate ? " + " + std::to_string(i.stretchLate) + " late" : std::string())
+                << " (lower bound " << i.stretchColourBound << "), bend " << i.bendColours << " + "
                 << i.bendOverflow << " serial (lower bound " << i.bendColourBound << ")\n"
                 << "pins       " << scene.pins.size() << "\n"
                 << "handles    " << scene.handles.size() << "\n"

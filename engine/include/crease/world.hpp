@@ -103,7 +103,9 @@ struct WorldInfo {
   int stretchColours = 0, bendColours = 0;  // 0 with serial Gauss-Seidel and Jacobi
   int stretchColourBound = 0, bendColourBound = 0;  // lower bounds (most constraints on one particle)
   size_t stretchOverflow = 0, bendOverflow = 0;       // constraints in the serial overflow set
-  std::vector<uint32_t> stretchColourSizes, bendColourSizes;  // constraints per colour, overflow last
+  size_t stretchLate = 0;  // slivers' edges, solved in order after the bending sweep
+  // Constraints per colour, then the overflow set, then the late set (each if any).
+  std::vector<uint32_t> stretchColourSizes, bendColourSizes;
   int threads = 1;
 };
 
