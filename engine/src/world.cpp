@@ -777,11 +777,14 @@ void bake(WorldState& w) {
     // strain, most of it from the bending sweep. Edges under kLateEdgeFraction of their sheet's
     // mean length are solved in order after the bending sweep instead (the late set), last to
     // move. Edges come in canonical order (by lower particle), so sheets come one after another.
-    std::vector<uint8_t> late(w.edges.size());
+    // (Empty when there are none: most sheets, whose bake then allocates nothing for it.)
+    std::vector<uint8_t> late;
     for (size_t e = 0, k = 0; e < w.edges.size(); ++e) {
       const uint32_t a = std::min(w.edges.particles[e][0], w.edges.particles[e][1]);
       while (a >= w.sheets[k].particleBegin + w.sheets[k].particleCount) ++k;
-      late[e] = w.edges.restLength[e] < WorldState::kLateEdgeFraction * w.sheets[k].meanEdgeLength;
+      if (!(w.edges.restLength[e] < WorldState::kLateEdgeFraction * w.sheets[k].meanEdgeLength)) continue;
+      late.resize(w.edges.size());
+      late[e] = 1;
     }
     std::vector<uint32_t> order;
     w.stretchSweep = layOut(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written,
