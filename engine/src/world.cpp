@@ -1293,19 +1293,16 @@ WorldInfo World::info() const {
   i.bendColours = w.bendSweep.colours;
   i.stretchColourBound = w.stretchSweep.lowerBound;
   i.bendColourBound = w.bendSweep.lowerBound;
-  const auto overflow = [](const SweepRanges& r) -> size_t {
-    return r.hasOverflow ? r.start[r.overflowRange() + 1] - r.start[r.overflowRange()] : 0;
-  };
+  const auto overflow = [](const SweepRanges& r) -> size_t { return r.hasOverflow ? r.count(r.overflowRange()) : 0; };
   i.stretchOverflow = overflow(w.stretchSweep);
   i.bendOverflow = overflow(w.bendSweep);
-  const SweepRanges& stretch = w.stretchSweep;
-  i.stretchLate = stretch.hasLate ? stretch.start[stretch.lateRange() + 1] - stretch.start[stretch.lateRange()] : 0;
+  i.stretchLate = w.stretchSweep.hasLate ? w.stretchSweep.count(w.stretchSweep.lateRange()) : 0;
   const auto sizes = [&](const SweepRanges& r) {  // summed over bands, then the overflow, then the late set
     std::vector<uint32_t> out(r.colours, 0);
     for (int slot = 0; slot < r.bands; ++slot)
-      for (int k = 0; k < r.colours; ++k) out[k] += r.start[r.range(slot, k) + 1] - r.start[r.range(slot, k)];
-    if (r.hasOverflow) out.push_back(uint32_t(overflow(r)));
-    if (r.hasLate) out.push_back(r.start[r.lateRange() + 1] - r.start[r.lateRange()]);
+      for (int k = 0; k < r.colours; ++k) out[k] += r.count(r.range(slot, k));
+    if (r.hasOverflow) out.push_back(r.count(r.overflowRange()));
+    if (r.hasLate) out.push_back(r.count(r.lateRange()));
     return out;
   };
   i.stretchColourSizes = sizes(w.stretchSweep);

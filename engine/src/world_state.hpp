@@ -90,6 +90,7 @@ struct SweepRanges {
   size_t range(int slot, int colour) const { return size_t(slot) * size_t(colours) + size_t(colour); }
   size_t overflowRange() const { return size_t(bands) * size_t(colours); }
   size_t lateRange() const { return overflowRange() + (hasOverflow ? 1 : 0); }
+  uint32_t count(size_t range) const { return start[range + 1] - start[range]; }
 };
 
 class WorldState {
