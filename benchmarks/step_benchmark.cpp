@@ -5,6 +5,10 @@
 //   build/bin/crease_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
+#include <vector>
+
 #include "crease/grid.hpp"
 #include "crease/world.hpp"
 #include "engine/src/world_state.hpp"
@@ -54,6 +58,48 @@ void BM_Step(benchmark::State& state) {
   state.counters["colours_bend"] = info.bendColours;
 }
 
+// Two threads against one, measured in one process: a 1-thread and a 2-thread world of the
+// same sheet (colored-gs as shipped) step in turn, each step timed on its own, so both meet
+// the same noise from the machine's other tenants; the speed-up is the ratio of the medians.
+// Separate benchmark runs of the two (BM_Step) drift apart by up to 25% on a shared machine.
+void BM_ThreadSpeedup(benchmark::State& state) {
+  const int n = int(state.range(0));
+  GridDesc g;
+  g.sizeX = g.sizeZ = 0.01f * float(n - 1);
+  g.resolutionX = g.resolutionZ = n;
+  g.origin = {0, 1, 0};
+  GridMesh mesh;
+  makeGrid(g, &mesh);
+  SheetDesc s;
+  s.positions = std::move(mesh.positions);
+  s.triangles = std::move(mesh.triangles);
+  SolverSettings solver;
+  solver.iterations = 5;
+  World worlds[2];
+  for (int k = 0; k < 2; ++k) {
+    worlds[k].setThreads(k + 1);
+    worlds[k].setSolver(solver);
+    SheetId id;
+    if (!worlds[k].addSheet(s, &id).ok()) return state.SkipWithError("sheet refused");
+    worlds[k].step(1.0f / 60.0f);  // bake outside the timing
+  }
+  std::vector<double> ms[2];
+  for (auto _ : state)
+    for (int k = 0; k < 2; ++k) {
+      const auto start = std::chrono::steady_clock::now();
+      worlds[k].step(1.0f / 60.0f);
+      ms[k].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    }
+  const auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const double one = median(ms[0]), two = median(ms[1]);
+  state.counters["ms_1_thread"] = one;
+  state.counters["ms_2_threads"] = two;
+  state.counters["speedup"] = one / two;
+}
+
 void sweep(benchmark::internal::Benchmark* b) {
   b->ArgNames({"n", "threads", "variant"});
   for (int n : {11, 64, 128, 256, 512})
@@ -67,5 +113,6 @@ void sweep(benchmark::internal::Benchmark* b) {
 }  // namespace
 
 BENCHMARK(BM_Step)->Apply(sweep)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ThreadSpeedup)->ArgName("n")->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();
