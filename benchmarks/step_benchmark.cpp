@@ -22,10 +22,8 @@ namespace {
 enum Variant { kColoredSimd, kColoredScalar, kSerial, kColoredFlat };
 const char* kVariantNames[] = {"colored-gs", "colored-gs-scalar", "serial-gs", "colored-gs-flat"};
 
-void BM_Step(benchmark::State& state) {
-  const int n = int(state.range(0));
-  const int threads = int(state.range(1));
-  const Variant variant = Variant(state.range(2));
+// An n x n sheet of 1 cm cells, 1 m up.
+SheetDesc flatSheet(int n) {
   GridDesc g;
   g.sizeX = g.sizeZ = 0.01f * float(n - 1);
   g.resolutionX = g.resolutionZ = n;
@@ -35,6 +33,14 @@ void BM_Step(benchmark::State& state) {
   SheetDesc s;
   s.positions = std::move(mesh.positions);
   s.triangles = std::move(mesh.triangles);
+  return s;
+}
+
+void BM_Step(benchmark::State& state) {
+  const int n = int(state.range(0));
+  const int threads = int(state.range(1));
+  const Variant variant = Variant(state.range(2));
+  SheetDesc s = flatSheet(n);
   World world;
   world.setThreads(threads);
   SolverSettings solver;
@@ -64,15 +70,7 @@ void BM_Step(benchmark::State& state) {
 // Separate benchmark runs of the two (BM_Step) drift apart by up to 25% on a shared machine.
 void BM_ThreadSpeedup(benchmark::State& state) {
   const int n = int(state.range(0));
-  GridDesc g;
-  g.sizeX = g.sizeZ = 0.01f * float(n - 1);
-  g.resolutionX = g.resolutionZ = n;
-  g.origin = {0, 1, 0};
-  GridMesh mesh;
-  makeGrid(g, &mesh);
-  SheetDesc s;
-  s.positions = std::move(mesh.positions);
-  s.triangles = std::move(mesh.triangles);
+  SheetDesc s = flatSheet(n);
   SolverSettings solver;
   solver.iterations = 5;
   World worlds[2];

@@ -24,6 +24,29 @@ inline void solveStretch(EdgeStore& es, ParticleStore& ps, size_t begin, size_t 
   }
 }
 
+// One pass of the strain cap (SolverSettings::strainCap) over the edges the solve holds
+// rigid (as maxStrainOf picks them) with a free end, backwards when `reverse`: an edge whose
+// length is outside [(1 - cap) L, (1 + cap) L] is projected, hard, to the nearer bound.
+// Returns how far outside they were, summed (m): 0 if none.
+inline float capStrain(EdgeStore& es, ParticleStore& ps, float cap, bool rigid, bool reverse) {
+  Vec4f* p = ps.predicted.data();
+  const bool skipCompliant = !rigid && es.compliant();
+  float excess = 0;
+  const size_t n = es.size();
+  for (size_t k = 0; k < n; ++k) {
+    const size_t e = reverse ? n - 1 - k : k;
+    if (skipCompliant && es.compliance[e] > 0) continue;
+    const auto [a, b] = es.particles[e];
+    const float longest = (1 + cap) * es.restLength[e], shortest = (1 - cap) * es.restLength[e];
+    const float length2 = (p[a].head<3>() - p[b].head<3>()).squaredNorm();
+    if ((length2 <= longest * longest && length2 >= shortest * shortest) || p[a][3] + p[b][3] == 0) continue;
+    const float length = std::sqrt(length2), bound = length > longest ? longest : shortest;
+    excess += std::abs(length - bound);
+    projectDistance<float>(p[a].data(), p[b].data(), p[a][3], p[b][3], bound, 0.0f, 0.0f);
+  }
+  return excess;
+}
+
 // max |L'/L - 1| over edges [begin, end) with a free end that the solve holds rigid (the
 // inextensible ones, or all with `rigid`, as plain PBD solves them): what adaptive substeps
 // watch (World::step). A non-finite length gives NaN, which wins: a try that blew up is not

@@ -385,7 +385,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
   if (root.has("solver")) {
     const Field s = root["solver"];
     s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "max_substep_factor",
-              "strain_limit"});
+              "strain_limit", "strain_cap"});
     if (s.has("relaxation")) {
       const double omega = s["relaxation"].positive();
       if (omega >= 2) s["relaxation"].fail("must be below 2");
@@ -400,6 +400,11 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     if (s.has("iterations")) scene.solver.iterations = int(s["iterations"].integer(1, 100000));
     if (s.has("max_substep_factor")) scene.solver.maxSubstepFactor = int(s["max_substep_factor"].integer(1, 1024));
     if (s.has("strain_limit")) scene.solver.strainLimit = float(s["strain_limit"].positive());
+    if (s.has("strain_cap")) {
+      const double cap = s["strain_cap"].nonNegative();
+      if (cap >= 1) s["strain_cap"].fail("must be under 1 (got " + std::to_string(cap) + ")");
+      scene.solver.strainCap = float(cap);
+    }
     if (s.has("damping")) scene.solver.damping = float(s["damping"].nonNegative());
     if (s.has("method")) {
       const Field m = s["method"];

@@ -113,6 +113,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     m.maxSubsteps = std::max(m.maxSubsteps, world.lastStepProfile().substeps);
     m.substepRetries += world.lastStepProfile().retries;
     m.energyBoundedSteps += world.lastStepProfile().energyBounded;
+    m.strainCapPasses += world.lastStepProfile().strainCapPasses;
     m.steps = k + 1;
     if (!s.ok()) {
       m.finite = false;
@@ -204,6 +205,7 @@ std::string metricsToJson(const Metrics& m) {
   j["max_substeps"] = m.maxSubsteps;
   j["substep_retries"] = m.substepRetries;
   j["energy_bounded_steps"] = m.energyBoundedSteps;
+  j["strain_cap_passes"] = m.strainCapPasses;
   j["self_collision_ms_per_step"] = m.selfCollisionMsPerStep;
   j["finite"] = m.finite;
   auto number = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };

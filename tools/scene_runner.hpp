@@ -33,6 +33,7 @@ struct Metrics {
   int maxSubsteps = 0;       // the most substeps a step settled on
   int64_t substepRetries = 0;  // StepProfile::retries summed over the run
   int64_t energyBoundedSteps = 0;  // steps whose velocities the energy bound scaled (StepProfile::energyBounded)
+  int64_t strainCapPasses = 0;     // StepProfile::strainCapPasses summed over the run
   double selfCollisionMsPerStep = 0;  // median over steps of its self-collision broad and narrow phase
   bool finite = true;
   Vec3 angularMomentum;

@@ -171,12 +171,17 @@ StressOutcome runStress(const Scene& scene, const StressLimits& limits, const Ru
 
 StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
                         const StressLimits& limits, const RunOptions& options) {
-  // "METHOD+adaptive": the method with adaptive substeps (kStressSubstepFactor).
-  const std::string adaptive = "+adaptive";
-  const bool isAdaptive = method.size() > adaptive.size() && method.ends_with(adaptive);
-  const std::string name = isAdaptive ? method.substr(0, method.size() - adaptive.size()) : method;
+  // "METHOD+adaptive": the method with adaptive substeps (kStressSubstepFactor); "METHOD+cap":
+  // with the strain cap at kStressStrainCap.
+  std::string name = method;
+  const auto suffix = [&](const std::string& tail) {
+    const bool has = name.size() > tail.size() && name.ends_with(tail);
+    if (has) name.resize(name.size() - tail.size());
+    return has;
+  };
+  if (suffix("+adaptive")) overrides.push_back("solver.max_substep_factor=" + std::to_string(kStressSubstepFactor));
+  if (suffix("+cap")) overrides.push_back("solver.strain_cap=" + std::to_string(kStressStrainCap));
   if (!name.empty()) overrides.push_back("solver.method=" + name);
-  if (isAdaptive) overrides.push_back("solver.max_substep_factor=" + std::to_string(kStressSubstepFactor));
   return runStress(loadScene(scene, overrides), limits, options);
 }
 

@@ -64,8 +64,12 @@ struct StressOutcome {
 // The most adaptive substeps the stress tools allow, as a multiple of a scene's own.
 constexpr int kStressSubstepFactor = 16;
 
+// The strain cap the stress tools try (SolverSettings::strainCap).
+constexpr double kStressStrainCap = 0.3;
+
 // Runs a scene (with `method` as its solver method unless empty; "METHOD+adaptive" also
-// turns on adaptive substeps, up to kStressSubstepFactor times the scene's) and checks it.
+// turns on adaptive substeps, up to kStressSubstepFactor times the scene's, and "METHOD+cap"
+// the strain cap at kStressStrainCap) and checks it.
 StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
                         const StressLimits& limits, const RunOptions& options);
 StressOutcome runStress(const Scene& scene, const StressLimits& limits, const RunOptions& options);

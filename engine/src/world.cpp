@@ -291,6 +291,7 @@ Status World::setSolver(const SolverSettings& s) {
   if (s.maxSubstepFactor < 1 || s.maxSubstepFactor > 1024)
     return invalid("solver max_substep_factor must be in [1, 1024]");
   if (!(std::isfinite(s.strainLimit) && s.strainLimit > 0)) return invalid("solver strain_limit must be positive and finite");
+  if (!(s.strainCap >= 0 && s.strainCap < 1)) return invalid("solver strain_cap must be in [0, 1)");
   if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
   state_->solver = s;
   state_->substepsHeld = 0;  // new settings may help where the old ones did not
@@ -1201,7 +1202,8 @@ static void substep(WorldState& w, float h) {
   // Contacts come from the predicted positions, so the solve can still drag a particle that
   // had none into a box (the stress suite's swing: 0.56 mm deep). One last pass finds those
   // and pushes them out along the face they crossed, without friction.
-  if (prof.boxCollisionPasses > 0) {
+  const auto lastBoxPass = [&] {
+    if (prof.boxCollisionPasses == 0) return;
     w.contacts.clear();
     for (const SheetRecord& s : w.sheets)
       if (s.systems & kSystemBoxCollision)
@@ -1209,7 +1211,31 @@ static void substep(WorldState& w, float h) {
                         0.5f * s.material.thickness, 0.0f, w.contacts);
     for (BoxContact& c : w.contacts) c.friction = 0.0f;
     solveBoxContacts(ps, w.contacts, w.boxes);
+  };
+  // The strain cap (SolverSettings::strainCap). Each pass ends with the self-contacts and the
+  // last box pass, or the cap would pull layers through each other and particles into boxes;
+  // without friction, since held against a box face a particle would keep the stretch it came
+  // with. Alternating the order carries a correction both ways along the sheet. Where the
+  // contacts undo it, the excess can grow back: the cap gives up once a pass ends with twice
+  // the one before. (Stopping once a pass cut it by less than a twentieth, or made no new low
+  // in 8 passes, left the stress suite's swing at 1 x 2 peaking at 3.2 and 1.05: the excess is
+  // not monotone while a correction travels.)
+  if (w.solver.strainCap > 0) {
+    const bool rigid = w.solver.method == SolverMethod::kPbd;
+    const size_t passes = std::clamp<size_t>(WorldState::kStrainCapEdgeVisits / std::max<size_t>(w.edges.size(), 1),
+                                             1, WorldState::kStrainCapPasses);
+    float before = INFINITY;
+    for (size_t pass = 0; pass < passes; ++pass) {
+      const float excess = capStrain(w.edges, ps, w.solver.strainCap, rigid, pass % 2 == 1);
+      if (!(excess > 0)) break;
+      ++prof.strainCapPasses;
+      if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
+      lastBoxPass();
+      if (!(excess < 2 * before)) break;
+      before = excess;
+    }
   }
+  lastBoxPass();
 
   prof.solveMs += lap(clock);
 

@@ -23,18 +23,23 @@ TEST_CASE("stress: the default method passes every row of the suite, and survive
   }
 }
 
-TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too (a failure names its seed)",
+TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps and with the strain cap too (a "
+          "failure names its seed)",
           "[stress][random]") {
   RunOptions options;
   // With adaptive substeps, seeds 7, 64, 75 and 129 gained energy before raised steps in
   // scenes no driver moves were bounded (README "Adaptive substeps").
-  for (const int factor : {1, kStressSubstepFactor})
+  enum Mode { kPlain, kAdaptive, kCap };
+  for (const Mode mode : {kPlain, kAdaptive, kCap})
     for (uint64_t seed = 1; seed <= 200; ++seed) {
-      const std::string text = randomSceneJson(seed, factor);
+      const std::string text = randomSceneJson(seed, mode == kAdaptive ? kStressSubstepFactor : 1);
+      std::vector<std::string> overrides;
+      if (mode == kCap) overrides.push_back("solver.strain_cap=" + std::to_string(kStressStrainCap));
       const StressOutcome outcome =
-          runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
-      INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed << (factor > 1 ? " --adaptive" : "")
-                   << "): " << joinFailures(outcome.survival) << "\n" << text);
+          runStress(parseScene(text, "random_" + std::to_string(seed) + ".json", overrides), kSurvivalLimits, options);
+      INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed
+                   << (mode == kAdaptive ? " --adaptive" : mode == kCap ? " --cap" : "") << "): "
+                   << joinFailures(outcome.survival) << "\n" << text);
       CHECK(outcome.survival.empty());
     }
   CHECK(randomSceneJson(7) == randomSceneJson(7));

@@ -68,6 +68,18 @@ struct SolverSettings {
   // the particles.
   int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
   float strainLimit = 0.05f;         // > 0
+  // Strain cap (README "Strain cap", after Provot 1995), off unless strainCap > 0: after each
+  // substep's iterations, an edge the solve holds rigid (as above) with a free end that is
+  // longer than (1 + strainCap) or shorter than (1 - strainCap) times its rest length is
+  // projected to that bound, the edges in turn, then the substep's self-contacts and a
+  // frictionless box pass; pass after pass, alternating the edges' order, until one finds no
+  // such edge, ends with twice the excess of the one before, or the passes reach 64 (fewer on
+  // large sheets: about 262,144 edge projections a substep). Where a box stops part of a sheet
+  // and the rest moves on, the edges beside it stretch or crush several times over at few
+  // iterations, and the cap holds them. A substep without such an edge pays one read of the
+  // edges and is otherwise unchanged, to the bit; one where contacts keep edges outside the cap
+  // (a sheet resting on a post at 1 x 2) pays every pass, every substep.
+  float strainCap = 0.0f;            // in [0, 1); 0 skips it
 };
 
 struct SheetDesc {
@@ -136,6 +148,7 @@ struct StepProfile {
   double kinematicsMs = 0, predictMs = 0, boxCollisionMs = 0, selfCollisionMs = 0, solveMs = 0, updateMs = 0,
          plasticityMs = 0;
   int64_t boxCollisionPasses = 0, selfCollisionPasses = 0, plasticityPasses = 0;
+  int64_t strainCapPasses = 0;  // passes of the strain cap that found an edge outside it, summed over substeps
   size_t boxContacts = 0, selfContacts = 0;  // found in the last substep
   int substeps = 0;                          // taken by the step (SolverSettings: adaptive substeps)
   // Times the step was taken again (adaptive substeps: with twice the substeps, or at the

@@ -1,0 +1,94 @@
+// The strain cap (SolverSettings::strainCap): after a substep's iterations, edges outside
+// [(1 - c) L, (1 + c) L] are projected to the bound, with the contacts, pass after pass.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "systems/stretch_system.hpp"
+#include "test_support.hpp"
+
+using namespace crease;
+
+TEST_CASE("strain cap: one pass puts every edge outside the cap on its bound", "[unit][strain-cap]") {
+  // Three particles on a line, the middle one pinned: the left edge stretched to twice its
+  // length, the right one crushed to half of it.
+  ParticleStore ps;
+  ps.resize(3);
+  const Vec3f at[3] = {{-2, 0, 0}, {0, 0, 0}, {0.5f, 0, 0}};
+  for (int i = 0; i < 3; ++i) ps.predicted[i] = Vec4f(at[i].x(), at[i].y(), at[i].z(), i == 1 ? 0.0f : 1.0f);
+  EdgeStore es;
+  es.particles = {{0, 1}, {1, 2}};
+  es.restLength = {1.0f, 1.0f};
+  const auto length = [&](int e) {
+    return (ps.predicted[es.particles[e][0]].head<3>() - ps.predicted[es.particles[e][1]].head<3>()).norm();
+  };
+  // The excess is what lay outside the bounds: 2 - 1.3 and 0.7 - 0.5.
+  CHECK(capStrain(es, ps, 0.3f, false, false) == Approx(0.9f));
+  CHECK(length(0) == Approx(1.3f));
+  CHECK(length(1) == Approx(0.7f));
+  CHECK(ps.predicted[1].head<3>() == Vec3f(0, 0, 0));  // the pin is not written
+  CHECK(capStrain(es, ps, 0.3f, false, true) == 0.0f);  // inside now: nothing to do
+  // A compliant edge stretches as its material allows, unless the method holds it rigid (pbd).
+  es.compliance = {1.0f, 0.0f};
+  ps.predicted[0].head<3>() = Vec3f(-3, 0, 0);
+  CHECK(capStrain(es, ps, 0.3f, false, false) == 0.0f);
+  CHECK(length(0) == Approx(3.0f));
+  CHECK(capStrain(es, ps, 0.3f, true, false) == Approx(1.7f));
+  CHECK(length(0) == Approx(1.3f));
+}
+
+TEST_CASE("strain cap: the swing at 1 x 2 holds together with it and tears without", "[physics][strain-cap]") {
+  // The stress suite's swing: a sheet hung by two corners swings into a box at the defaults.
+  const Metrics off = test::runSceneFile("stress/swing.json", {"solver={}"});
+  const Metrics on = test::runSceneFile("stress/swing.json", {R"(solver={"strain_cap": 0.3})"});
+  REQUIRE(off.finite);
+  REQUIRE(on.finite);
+  CHECK(off.peakEdgeStrain > 3);  // 6.47 measured: edges beside the box reach 7x their length
+  CHECK(on.peakEdgeStrain < 1);   // 0.82
+  CHECK(off.maxSelfIntersections > 0);
+  CHECK(on.maxSelfIntersections == 0);
+  CHECK(on.maxBoxPenetration <= 0.5 * 1e-4);  // the paper's half-thickness at most
+  CHECK(on.maxMechanicalEnergyGain <= off.maxMechanicalEnergyGain);
+  // At 1/30 s with the suite's 2 x 20 the edges reach 2.8x their length without it.
+  const Metrics slow = test::runSceneFile("stress/swing.json", {"solver.dt=0.0333333", "solver.strain_cap=0.3"});
+  CHECK(slow.peakEdgeStrain < 1);  // 0.6
+}
+
+TEST_CASE("strain cap: a scene that never reaches it keeps its bits and pays no pass", "[physics][strain-cap]") {
+  const Scene scene = loadScene(test::scenePath("seed_fold.json"));  // peaks at strain 0.29
+  World plain, capped;
+  buildWorld(scene, plain);
+  buildWorld(scene, capped);
+  SolverSettings settings = scene.solver;
+  settings.strainCap = 0.3f;
+  REQUIRE(capped.setSolver(settings).ok());
+  for (int64_t k = 0; k < scene.steps; ++k) {
+    REQUIRE(plain.step(scene.dt).ok());
+    REQUIRE(capped.step(scene.dt).ok());
+    REQUIRE(capped.lastStepProfile().strainCapPasses == 0);
+  }
+  CHECK(plain.stateHash() == capped.stateHash());
+  // Below its peak the cap acts, and the fold ends elsewhere.
+  World tight;
+  buildWorld(scene, tight);
+  settings.strainCap = 0.1f;
+  REQUIRE(tight.setSolver(settings).ok());
+  int64_t passes = 0;
+  for (int64_t k = 0; k < scene.steps; ++k) {
+    REQUIRE(tight.step(scene.dt).ok());
+    passes += tight.lastStepProfile().strainCapPasses;
+  }
+  CHECK(passes > 0);
+  CHECK(tight.stateHash() != plain.stateHash());
+}
+
+TEST_CASE("strain cap: out of range is refused", "[unit][strain-cap]") {
+  World world;
+  SolverSettings s;
+  for (float bad : {-0.1f, 1.0f, std::nanf("")}) {
+    s.strainCap = bad;
+    CHECK_FALSE(world.setSolver(s).ok());
+  }
+  s.strainCap = 0.0f;
+  CHECK(world.setSolver(s).ok());
+}
