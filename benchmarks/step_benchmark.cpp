@@ -65,9 +65,12 @@ void BM_Step(benchmark::State& state) {
 }
 
 // Two threads against one, measured in one process: a 1-thread and a 2-thread world of the
-// same sheet (colored-gs as shipped) step in turn, each step timed on its own, so both meet
-// the same noise from the machine's other tenants; the speed-up is the ratio of the medians.
-// Separate benchmark runs of the two (BM_Step) drift apart by up to 25% on a shared machine.
+// same sheet (colored-gs as shipped) take turns, a few steps each, so both meet the same noise
+// from the machine's other tenants; the speed-up is the ratio of the medians. Each turn's first
+// step is not timed: it finds its sheet evicted from the cache by the other world's, and
+// stepping the two strictly in turn (every step cold) read 1.85-1.98x where a world stepping
+// on its own is warm. Separate benchmark runs of the two (BM_Step) meet different noise on a
+// shared machine: their ratio has read 1.34x to 1.90x at 256 x 256 on one day.
 void BM_ThreadSpeedup(benchmark::State& state) {
   const int n = int(state.range(0));
   SheetDesc s = flatSheet(n);
@@ -81,13 +84,22 @@ void BM_ThreadSpeedup(benchmark::State& state) {
     if (!worlds[k].addSheet(s, &id).ok()) return state.SkipWithError("sheet refused");
     worlds[k].step(1.0f / 60.0f);  // bake outside the timing
   }
+  constexpr int kTimedSteps = 4;  // a turn: one step to warm up, then these
   std::vector<double> ms[2];
-  for (auto _ : state)
-    for (int k = 0; k < 2; ++k) {
-      const auto start = std::chrono::steady_clock::now();
-      worlds[k].step(1.0f / 60.0f);
-      ms[k].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  int first = 0;  // which goes first alternates
+  for (auto _ : state) {
+    for (int j = 0; j < 2; ++j) {
+      World& world = worlds[(first + j) % 2];
+      world.step(1.0f / 60.0f);
+      for (int t = 0; t < kTimedSteps; ++t) {
+        const auto start = std::chrono::steady_clock::now();
+        world.step(1.0f / 60.0f);
+        ms[(first + j) % 2].push_back(
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+      }
     }
+    first = 1 - first;
+  }
   const auto median = [](std::vector<double>& v) {
     std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
     return v[v.size() / 2];

@@ -401,9 +401,9 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     if (s.has("max_substep_factor")) scene.solver.maxSubstepFactor = int(s["max_substep_factor"].integer(1, 1024));
     if (s.has("strain_limit")) scene.solver.strainLimit = float(s["strain_limit"].positive());
     if (s.has("strain_cap")) {
-      const double cap = s["strain_cap"].nonNegative();
-      if (cap >= 1) s["strain_cap"].fail("must be under 1 (got " + std::to_string(cap) + ")");
-      scene.solver.strainCap = float(cap);
+      const Field cap = s["strain_cap"];
+      scene.solver.strainCap = float(cap.nonNegative());
+      if (scene.solver.strainCap >= 1) cap.fail("must be below 1 (got " + cap.value.dump() + ")");
     }
     if (s.has("damping")) scene.solver.damping = float(s["damping"].nonNegative());
     if (s.has("method")) {

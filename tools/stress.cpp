@@ -173,19 +173,24 @@ StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::str
                         const StressLimits& limits, const RunOptions& options) {
   // "METHOD+adaptive": the method with adaptive substeps (kStressSubstepFactor); "METHOD+cap":
   // with the strain cap at kStressStrainCap.
+  // Either may come first.
   std::string name = method;
-  const auto suffix = [&](const std::string& tail) {
-    const bool has = name.size() > tail.size() && name.ends_with(tail);
-    if (has) name.resize(name.size() - tail.size());
-    return has;
-  };
-  if (suffix("+adaptive")) overrides.push_back("solver.max_substep_factor=" + std::to_string(kStressSubstepFactor));
-  if (suffix("+cap")) overrides.push_back("solver.strain_cap=" + std::to_string(kStressStrainCap));
+  for (bool more = true; more;) {
+    more = false;
+    for (const auto& [tail, setting] :
+         {std::pair<std::string, std::string>{"+adaptive", "solver.max_substep_factor=" + std::to_string(kStressSubstepFactor)},
+          {"+cap", "solver.strain_cap=" + std::to_string(kStressStrainCap)}})
+      if (name.size() > tail.size() && name.ends_with(tail)) {
+        name.resize(name.size() - tail.size());
+        overrides.push_back(setting);
+        more = true;
+      }
+  }
   if (!name.empty()) overrides.push_back("solver.method=" + name);
   return runStress(loadScene(scene, overrides), limits, options);
 }
 
-std::string randomSceneJson(uint64_t seed, int substepFactor) {
+std::string randomSceneJson(uint64_t seed, int substepFactor, double strainCap) {
   Random r{seed};
   Json s;
   s["name"] = "random_" + std::to_string(seed);
@@ -278,6 +283,7 @@ std::string randomSceneJson(uint64_t seed, int substepFactor) {
                  {"method", methods[r.integer(0, 3)]},
                  {"damping", r.chance(0.5) ? 0.0 : r.uniform(0.0, 5.0)}};
   if (substepFactor > 1) s["solver"]["max_substep_factor"] = substepFactor;
+  if (strainCap > 0) s["solver"]["strain_cap"] = strainCap;
   s["duration"] = dt * r.integer(10, 40);
   return s.dump(2) + "\n";
 }

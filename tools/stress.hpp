@@ -76,7 +76,8 @@ StressOutcome runStress(const Scene& scene, const StressLimits& limits, const Ru
 
 // A random scene (sheet, material, pins, boxes, handles, solver) within the valid ranges,
 // the same for the same seed on every machine, as scene JSON; a substepFactor over 1 turns
-// on adaptive substeps, up to that many times the scene's own.
-std::string randomSceneJson(uint64_t seed, int substepFactor = 1);
+// on adaptive substeps, up to that many times the scene's own, and a strainCap over 0 the
+// strain cap.
+std::string randomSceneJson(uint64_t seed, int substepFactor = 1, double strainCap = 0);
 
 }  // namespace crease

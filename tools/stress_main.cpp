@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> methods{"colored-gs"};
   int threads = 1, randomCount = 0;
   uint64_t seed = 1;
-  bool adaptive = false;
+  bool adaptive = false, cap = false;
   app.add_option("--suite", suite, "the suite file");
   app.add_option("--methods", methods,
                  "solver methods, one column each (the first is the one that must pass); METHOD+adaptive adds "
@@ -26,7 +26,6 @@ int main(int argc, char** argv) {
   app.add_option("--random", randomCount, "run this many random scenes instead of the suite")->check(CLI::Range(0, 1 << 30));
   app.add_option("--seed", seed, "the first random scene's seed");
   app.add_flag("--adaptive", adaptive, "random scenes with adaptive substeps on (up to 16x their own)");
-  bool cap = false;
   app.add_flag("--cap", cap, "random scenes with the strain cap on (0.3)");
   CLI11_PARSE(app, argc, argv);
 
@@ -36,11 +35,10 @@ int main(int argc, char** argv) {
     bool ok = true;
     if (randomCount > 0) {
       for (uint64_t s = seed; s < seed + uint64_t(randomCount); ++s) {
-        const std::string text = crease::randomSceneJson(s, adaptive ? crease::kStressSubstepFactor : 1);
-        std::vector<std::string> overrides;
-        if (cap) overrides.push_back("solver.strain_cap=" + std::to_string(crease::kStressStrainCap));
-        const auto outcome = crease::runStress(
-            crease::parseScene(text, "random_" + std::to_string(s) + ".json", overrides), crease::kSurvivalLimits, options);
+        const std::string text = crease::randomSceneJson(s, adaptive ? crease::kStressSubstepFactor : 1,
+                                                         cap ? crease::kStressStrainCap : 0.0);
+        const auto outcome = crease::runStress(crease::parseScene(text, "random_" + std::to_string(s) + ".json"),
+                                               crease::kSurvivalLimits, options);
         if (outcome.survival.empty()) continue;
         ok = false;
         std::cout << "random scene, seed " << s << " (replay: crease_stress --random 1 --seed " << s

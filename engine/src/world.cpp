@@ -1213,29 +1213,33 @@ static void substep(WorldState& w, float h) {
     solveBoxContacts(ps, w.contacts, w.boxes);
   };
   // The strain cap (SolverSettings::strainCap). Each pass ends with the self-contacts and the
-  // last box pass, or the cap would pull layers through each other and particles into boxes;
-  // without friction, since held against a box face a particle would keep the stretch it came
-  // with. Alternating the order carries a correction both ways along the sheet. Where the
-  // contacts undo it, the excess can grow back: the cap gives up once a pass ends with twice
-  // the one before. (Stopping once a pass cut it by less than a twentieth, or made no new low
-  // in 8 passes, left the stress suite's swing at 1 x 2 peaking at 3.2 and 1.05: the excess is
-  // not monotone while a correction travels.)
-  if (w.solver.strainCap > 0) {
+  // last box pass, or the cap would pull layers through each other and particles into boxes.
+  // The box pass has no friction, since held against a box face a particle would keep the
+  // stretch it came with; the self-contacts keep theirs (not measured without). Alternating the
+  // order (forwards and back through the edge store: for colored-gs, through its bands and
+  // colours) lets a correction travel both ways. Where the contacts undo it, the excess can grow
+  // back: the cap gives up once a pass ends with twice the one before. (Stopping once a pass
+  // cut it by less than a twentieth, or made no new low in 8 passes, left the stress suite's
+  // swing at 1 x 2 peaking at 3.2 and 1.05: the excess is not monotone while a correction
+  // travels.)
+  bool boxed = false;  // the last pass ended with the box pass
+  const size_t capPasses = std::min(WorldState::kStrainCapEdgeVisits / std::max<size_t>(w.edges.size(), 1),
+                                    WorldState::kStrainCapPasses);
+  if (w.solver.strainCap > 0 && capPasses >= 2) {
     const bool rigid = w.solver.method == SolverMethod::kPbd;
-    const size_t passes = std::clamp<size_t>(WorldState::kStrainCapEdgeVisits / std::max<size_t>(w.edges.size(), 1),
-                                             1, WorldState::kStrainCapPasses);
     float before = INFINITY;
-    for (size_t pass = 0; pass < passes; ++pass) {
+    for (size_t pass = 0; pass < capPasses; ++pass) {
       const float excess = capStrain(w.edges, ps, w.solver.strainCap, rigid, pass % 2 == 1);
       if (!(excess > 0)) break;
       ++prof.strainCapPasses;
       if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
       lastBoxPass();
+      boxed = true;
       if (!(excess < 2 * before)) break;
       before = excess;
     }
   }
-  lastBoxPass();
+  if (!boxed) lastBoxPass();
 
   prof.solveMs += lap(clock);
 

@@ -149,10 +149,11 @@ class WorldState {
   // cells (a regular grid's short sides reach it at an aspect ratio of about 15).
   static constexpr float kLateEdgeFraction = 0.1f;
   // The strain cap's passes a substep at most (SolverSettings::strainCap): the stress suite's
-  // swing at the defaults still peaked at 1.26 after 32. Fewer on a sheet of more than 4,096
-  // edges, so that a substep's passes project at most kStrainCapEdgeVisits edges: a large
-  // sheet strained all over (256 x 256 hung at 1 x 5 in its first second) gains little from
-  // the passes it could afford, and 64 of them tripled its step.
+  // swing at the defaults still peaked at 1.26 after 32. Fewer in a world of more than 4,096
+  // edges, so that a substep's passes visit at most kStrainCapEdgeVisits edges, and none where
+  // that leaves fewer than 2 (more than 131,072 edges): a large sheet strained all over (256 x
+  // 256 hung at 1 x 5 in its first second) gains nothing from the passes it could afford (one
+  // raised its peak strain from 0.74 to 0.84), and 64 of them tripled its step.
   static constexpr size_t kStrainCapPasses = 64;
   static constexpr size_t kStrainCapEdgeVisits = size_t(1) << 18;
   bool banding = true;

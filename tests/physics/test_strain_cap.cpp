@@ -27,7 +27,13 @@ TEST_CASE("strain cap: one pass puts every edge outside the cap on its bound", "
   CHECK(length(0) == Approx(1.3f));
   CHECK(length(1) == Approx(0.7f));
   CHECK(ps.predicted[1].head<3>() == Vec3f(0, 0, 0));  // the pin is not written
-  CHECK(capStrain(es, ps, 0.3f, false, true) == 0.0f);  // inside now: nothing to do
+  CHECK(capStrain(es, ps, 0.3f, false, true) == 0.0f);  // on the bounds now (within rounding): nothing to do
+  // An edge between two pinned particles is left as it is.
+  ps.predicted[0][3] = 0.0f;
+  ps.predicted[0].head<3>() = Vec3f(-3, 0, 0);
+  CHECK(capStrain(es, ps, 0.3f, false, false) == 0.0f);
+  CHECK(length(0) == Approx(3.0f));
+  ps.predicted[0][3] = 1.0f;
   // A compliant edge stretches as its material allows, unless the method holds it rigid (pbd).
   es.compliance = {1.0f, 0.0f};
   ps.predicted[0].head<3>() = Vec3f(-3, 0, 0);
@@ -37,21 +43,23 @@ TEST_CASE("strain cap: one pass puts every edge outside the cap on its bound", "
   CHECK(length(0) == Approx(1.3f));
 }
 
-TEST_CASE("strain cap: the swing at 1 x 2 holds together with it and tears without", "[physics][strain-cap]") {
+TEST_CASE("strain cap: the swing at 1 x 2 holds together with it and stretches sevenfold without", "[physics][strain-cap]") {
   // The stress suite's swing: a sheet hung by two corners swings into a box at the defaults.
   const Metrics off = test::runSceneFile("stress/swing.json", {"solver={}"});
   const Metrics on = test::runSceneFile("stress/swing.json", {R"(solver={"strain_cap": 0.3})"});
   REQUIRE(off.finite);
   REQUIRE(on.finite);
   CHECK(off.peakEdgeStrain > 3);  // 6.47 measured: edges beside the box reach 7x their length
-  CHECK(on.peakEdgeStrain < 1);   // 0.82
+  CHECK(on.peakEdgeStrain < 1);   // 0.78
   CHECK(off.maxSelfIntersections > 0);
   CHECK(on.maxSelfIntersections == 0);
+  CHECK(off.strainCapPasses == 0);
+  CHECK(on.strainCapPasses > 0);
   CHECK(on.maxBoxPenetration <= 0.5 * 1e-4);  // the paper's half-thickness at most
   CHECK(on.maxMechanicalEnergyGain <= off.maxMechanicalEnergyGain);
   // At 1/30 s with the suite's 2 x 20 the edges reach 2.8x their length without it.
   const Metrics slow = test::runSceneFile("stress/swing.json", {"solver.dt=0.0333333", "solver.strain_cap=0.3"});
-  CHECK(slow.peakEdgeStrain < 1);  // 0.6
+  CHECK(slow.peakEdgeStrain < 1);  // 0.33
 }
 
 TEST_CASE("strain cap: a scene that never reaches it keeps its bits and pays no pass", "[physics][strain-cap]") {
@@ -80,6 +88,18 @@ TEST_CASE("strain cap: a scene that never reaches it keeps its bits and pays no 
   }
   CHECK(passes > 0);
   CHECK(tight.stateHash() != plain.stateHash());
+}
+
+TEST_CASE("strain cap: the same bits at 1, 2 and 3 threads", "[physics][strain-cap][determinism]") {
+  // Large enough for the sweeps to run in parallel; the cap itself runs in one fixed order.
+  const std::vector<std::string> overrides = {"sheet.grid.resolution=[96,96]", R"(solver={"strain_cap": 0.3})",
+                                              "duration=0.75"};
+  const Metrics one = test::runSceneFile("stress/swing.json", overrides, 1);
+  CHECK(one.strainCapPasses > 0);
+  for (int threads : {2, 3}) {
+    INFO(threads << " threads");
+    CHECK(test::runSceneFile("stress/swing.json", overrides, threads).stateHash == one.stateHash);
+  }
 }
 
 TEST_CASE("strain cap: out of range is refused", "[unit][strain-cap]") {

@@ -32,11 +32,10 @@ TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps and 
   enum Mode { kPlain, kAdaptive, kCap };
   for (const Mode mode : {kPlain, kAdaptive, kCap})
     for (uint64_t seed = 1; seed <= 200; ++seed) {
-      const std::string text = randomSceneJson(seed, mode == kAdaptive ? kStressSubstepFactor : 1);
-      std::vector<std::string> overrides;
-      if (mode == kCap) overrides.push_back("solver.strain_cap=" + std::to_string(kStressStrainCap));
+      const std::string text =
+          randomSceneJson(seed, mode == kAdaptive ? kStressSubstepFactor : 1, mode == kCap ? kStressStrainCap : 0.0);
       const StressOutcome outcome =
-          runStress(parseScene(text, "random_" + std::to_string(seed) + ".json", overrides), kSurvivalLimits, options);
+          runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
       INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed
                    << (mode == kAdaptive ? " --adaptive" : mode == kCap ? " --cap" : "") << "): "
                    << joinFailures(outcome.survival) << "\n" << text);

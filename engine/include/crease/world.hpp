@@ -73,12 +73,13 @@ struct SolverSettings {
   // longer than (1 + strainCap) or shorter than (1 - strainCap) times its rest length is
   // projected to that bound, the edges in turn, then the substep's self-contacts and a
   // frictionless box pass; pass after pass, alternating the edges' order, until one finds no
-  // such edge, ends with twice the excess of the one before, or the passes reach 64 (fewer on
-  // large sheets: about 262,144 edge projections a substep). Where a box stops part of a sheet
-  // and the rest moves on, the edges beside it stretch or crush several times over at few
-  // iterations, and the cap holds them. A substep without such an edge pays one read of the
-  // edges and is otherwise unchanged, to the bit; one where contacts keep edges outside the cap
-  // (a sheet resting on a post at 1 x 2) pays every pass, every substep.
+  // such edge, ends with twice the excess of the one before, or the passes reach 64 (fewer in
+  // a world of more than 4,096 edges: about 262,144 edge visits a substep; none beyond 131,072
+  // edges). Where a box stops part of a sheet and the rest moves on, the edges beside it
+  // stretch or crush several times over at few iterations, and the cap holds them. A substep
+  // without such an edge pays one read of the edges and is otherwise unchanged, to the bit;
+  // one where contacts keep edges outside the cap (a sheet resting on a post at 1 x 2) pays
+  // every pass, every substep.
   float strainCap = 0.0f;            // in [0, 1); 0 skips it
 };
 
