@@ -80,6 +80,28 @@ inline bool segmentCrossesBox(const Vec3f& s, const Vec3f& p, const Vec3f& lo, c
   return true;
 }
 
+// Appends particle i's contact with box b (grown by `margin` to lo, hi) if it is inside it
+// or crossed it over the substep.
+inline void findBoxContact(const ParticleStore& ps, uint32_t i, const BoxState& box, uint32_t b, const Vec3f& lo,
+                           const Vec3f& hi, float radius, float friction, std::vector<BoxContact>& contacts) {
+  const Vec3f p = ps.p(i);
+  const Vec3f s = ps.position[i] + box.displacement;
+  const bool inside = !((p.array() < lo.array()).any() || (p.array() > hi.array()).any());
+  if (!inside && !segmentCrossesBox(s, p, lo, hi)) return;
+  const int face = chooseBoxFace(box, s, p);
+  const int axis = face / 2;
+  Vec3f n = Vec3f::Zero();
+  float offset;
+  if (face % 2) {
+    n[axis] = 1.0f;
+    offset = box.max[axis] + radius;
+  } else {
+    n[axis] = -1.0f;
+    offset = radius - box.min[axis];
+  }
+  contacts.push_back({i, b, n, offset, friction, 0.0f, Vec3f::Zero()});
+}
+
 // Appends contacts for particles whose predicted position is inside a box (grown by
 // `margin`) or whose motion relative to the box passed through it during the substep.
 // The contact's friction is the larger of the box's and the sheet's coefficients.
@@ -88,25 +110,9 @@ inline void findBoxContacts(const ParticleStore& ps, size_t begin, size_t end, c
   for (uint32_t b = 0; b < boxes.size(); ++b) {
     const BoxState& box = boxes[b];
     const Vec3f lo = box.min.array() - margin, hi = box.max.array() + margin;
-    for (size_t i = begin; i < end; ++i) {
-      if (ps.inverseMass(i) == 0.0f) continue;
-      const Vec3f p = ps.p(i);
-      const Vec3f s = ps.position[i] + box.displacement;
-      const bool inside = !((p.array() < lo.array()).any() || (p.array() > hi.array()).any());
-      if (!inside && !segmentCrossesBox(s, p, lo, hi)) continue;
-      const int face = chooseBoxFace(box, s, p);
-      const int axis = face / 2;
-      Vec3f n = Vec3f::Zero();
-      float offset;
-      if (face % 2) {
-        n[axis] = 1.0f;
-        offset = box.max[axis] + radius;
-      } else {
-        n[axis] = -1.0f;
-        offset = radius - box.min[axis];
-      }
-      contacts.push_back({uint32_t(i), b, n, offset, std::max(box.friction, sheetFriction), 0.0f, Vec3f::Zero()});
-    }
+    for (size_t i = begin; i < end; ++i)
+      if (ps.inverseMass(i) != 0.0f)
+        findBoxContact(ps, uint32_t(i), box, b, lo, hi, radius, std::max(box.friction, sheetFriction), contacts);
   }
 }
 

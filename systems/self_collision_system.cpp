@@ -192,52 +192,57 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
   }
 }
 
-void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts) {
+bool solveSelfContact(ParticleStore& ps, SelfContact& c) {
   // Moves the contact's particles so their weighted sum (the vertex relative to its point on
   // the triangle) changes by `relative`.
-  auto shift = [&](const SelfContact& c, const std::array<float, 4>& weights, float denom, const Vec3f& relative) {
+  auto shift = [&](const std::array<float, 4>& weights, float denom, const Vec3f& relative) {
     for (int k = 0; k < 4; ++k) {
       const float w = ps.inverseMass(c.particles[k]);
       if (w != 0.0f) ps.p(c.particles[k]) += (w * weights[k] / denom) * relative;
     }
   };
-  for (SelfContact& c : contacts) {
-    const Vec3f v = ps.p(c.particles[0]), a = ps.p(c.particles[1]), b = ps.p(c.particles[2]), t = ps.p(c.particles[3]);
-    // A triangle flattened by the solve has no closest point to speak of (its barycentrics
-    // blow up); the next substep takes it up again.
-    if (!((b - a).cross(t - a).squaredNorm() > 1e-12f * (b - a).squaredNorm() * (t - a).squaredNorm())) continue;
-    // The closest point anew at every projection, the rules the header gives. The height is
-    // along the start's face normal: a normal taken now would be tilted by the contacts just
-    // solved, and push sideways.
-    const std::array<float, 3> q = closestPointOnTriangle(v, a, b, t);
-    const std::array<float, 4> weights = {1.0f, -q[0], -q[1], -q[2]};
-    const Vec3f gap = v - (q[0] * a + q[1] * b + q[2] * t);
-    const float height = c.faceNormal.dot(gap), distance = gap.norm();
-    const bool onItsSide = height > 0.0f && distance > 0.0f;
-    const bool overFace = insideFace(q) || (c.startsOverFace && !onItsSide);
-    if (!overFace && !onItsSide) continue;
-    const Vec3f normal = overFace ? c.faceNormal : Vec3f(gap / distance);
-    float denom = 0.0f;
-    for (int k = 0; k < 4; ++k) denom += weights[k] * weights[k] * ps.inverseMass(c.particles[k]);
-    if (!(denom > 0.0f)) continue;
-    const float violation = (overFace ? height : distance) - c.thickness;
-    if (violation < 0.0f) {
-      shift(c, weights, denom, -violation * normal);
-      c.normalShift -= violation;
-    }
-    if (c.normalShift <= 0.0f || c.friction == 0.0f) continue;
-    Vec3f slip = Vec3f::Zero();  // relative motion over the substep
-    for (int k = 0; k < 4; ++k) slip += weights[k] * (Vec3f(ps.p(c.particles[k])) - ps.position[c.particles[k]]);
-    // The total so far, in the tangent plane of the normal now (a contact that moved from the
-    // face to an edge turned its normal): friction never pushes along the normal.
-    c.frictionShift -= normal.dot(c.frictionShift) * normal;
-    const Vec3f free = slip - normal.dot(slip) * normal - c.frictionShift;
-    const float length = free.norm();
-    const float limit = c.friction * c.normalShift;
-    const Vec3f total = length <= limit ? Vec3f(-free) : Vec3f(-free * (limit / length));
-    shift(c, weights, denom, total - c.frictionShift);
-    c.frictionShift = total;
+  const Vec3f v = ps.p(c.particles[0]), a = ps.p(c.particles[1]), b = ps.p(c.particles[2]), t = ps.p(c.particles[3]);
+  // A triangle flattened by the solve has no closest point to speak of (its barycentrics
+  // blow up); the next substep takes it up again.
+  if (!((b - a).cross(t - a).squaredNorm() > 1e-12f * (b - a).squaredNorm() * (t - a).squaredNorm())) return false;
+  // The closest point anew at every projection, the rules the header gives. The height is
+  // along the start's face normal: a normal taken now would be tilted by the contacts just
+  // solved, and push sideways.
+  const std::array<float, 3> q = closestPointOnTriangle(v, a, b, t);
+  const std::array<float, 4> weights = {1.0f, -q[0], -q[1], -q[2]};
+  const Vec3f gap = v - (q[0] * a + q[1] * b + q[2] * t);
+  const float height = c.faceNormal.dot(gap), distance = gap.norm();
+  const bool onItsSide = height > 0.0f && distance > 0.0f;
+  const bool overFace = insideFace(q) || (c.startsOverFace && !onItsSide);
+  if (!overFace && !onItsSide) return false;
+  const Vec3f normal = overFace ? c.faceNormal : Vec3f(gap / distance);
+  float denom = 0.0f;
+  for (int k = 0; k < 4; ++k) denom += weights[k] * weights[k] * ps.inverseMass(c.particles[k]);
+  if (!(denom > 0.0f)) return false;
+  const float violation = (overFace ? height : distance) - c.thickness;
+  bool moved = false;
+  if (violation < 0.0f) {
+    shift(weights, denom, -violation * normal);
+    c.normalShift -= violation;
+    moved = true;
   }
+  if (c.normalShift <= 0.0f || c.friction == 0.0f) return moved;
+  Vec3f slip = Vec3f::Zero();  // relative motion over the substep
+  for (int k = 0; k < 4; ++k) slip += weights[k] * (Vec3f(ps.p(c.particles[k])) - ps.position[c.particles[k]]);
+  // The total so far, in the tangent plane of the normal now (a contact that moved from the
+  // face to an edge turned its normal): friction never pushes along the normal.
+  c.frictionShift -= normal.dot(c.frictionShift) * normal;
+  const Vec3f free = slip - normal.dot(slip) * normal - c.frictionShift;
+  const float length = free.norm();
+  const float limit = c.friction * c.normalShift;
+  const Vec3f total = length <= limit ? Vec3f(-free) : Vec3f(-free * (limit / length));
+  shift(weights, denom, total - c.frictionShift);
+  c.frictionShift = total;
+  return true;
+}
+
+void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts) {
+  for (SelfContact& c : contacts) solveSelfContact(ps, c);
 }
 
 }  // namespace crease

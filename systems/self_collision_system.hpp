@@ -62,5 +62,7 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
 // One Gauss-Seidel pass: push the vertex out of the triangle's slab, then Coulomb friction
 // on their relative motion over the substep, kept as a total as solveBoxContacts does.
 void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts);
+// The same for one contact; returns whether it moved a particle.
+bool solveSelfContact(ParticleStore& ps, SelfContact& c);
 
 }  // namespace crease

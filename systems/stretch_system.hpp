@@ -31,31 +31,25 @@ inline bool heldRigid(const EdgeStore& es, const ParticleStore& ps, size_t e, bo
   return (rigid || !es.compliant() || es.compliance[e] == 0) && ps.predicted[a][3] + ps.predicted[b][3] != 0;
 }
 
-// One pass of the strain cap (SolverSettings::strainCap) over the edges heldRigid picks,
-// backwards when `reverse`: an edge whose length is outside [(1 - cap) L, (1 + cap) L] by more
-// than kStrainCapSlack of it is projected, hard, to the nearer bound. Returns how far outside
-// they were, summed (m): 0 if none. (Projected to its bound, an edge lands within rounding of
-// it; counted again, it would keep the passes going to their budget.)
+// The strain cap (SolverSettings::strainCap) on edge e, if heldRigid picks it: a length outside
+// [(1 - cap) L, (1 + cap) L] by more than kStrainCapSlack of it is projected, hard, to the
+// nearer bound. Returns how far outside it was (m): 0 if left alone. (Projected to its bound,
+// an edge lands within rounding of it; counted again, it would keep the passes going to their
+// budget.)
 inline constexpr float kStrainCapSlack = 1e-4f;
-inline float capStrain(const EdgeStore& es, ParticleStore& ps, float cap, bool rigid, bool reverse) {
+inline float capEdge(const EdgeStore& es, ParticleStore& ps, size_t e, float cap, bool rigid) {
+  if (!heldRigid(es, ps, e, rigid)) return 0;
   Vec4f* p = ps.predicted.data();
-  float excess = 0;
-  const size_t n = es.size();
-  for (size_t k = 0; k < n; ++k) {
-    const size_t e = reverse ? n - 1 - k : k;
-    if (!heldRigid(es, ps, e, rigid)) continue;
-    const auto [a, b] = es.particles[e];
-    const float longest = (1 + cap) * es.restLength[e], shortest = (1 - cap) * es.restLength[e];
-    const float length = (p[a].head<3>() - p[b].head<3>()).norm();
-    const float bound = length > longest * (1 + kStrainCapSlack)   ? longest
-                        : length < shortest * (1 - kStrainCapSlack) ? shortest
-                                                                     : length;
-    // Coincident ends give no direction to push along (projectDistance leaves them).
-    if (bound == length || !(length > 1e-12f)) continue;
-    excess += std::abs(length - bound);
-    projectDistance<float>(p[a].data(), p[b].data(), p[a][3], p[b][3], bound, 0.0f, 0.0f);
-  }
-  return excess;
+  const auto [a, b] = es.particles[e];
+  const float longest = (1 + cap) * es.restLength[e], shortest = (1 - cap) * es.restLength[e];
+  const float length = (p[a].head<3>() - p[b].head<3>()).norm();
+  const float bound = length > longest * (1 + kStrainCapSlack)   ? longest
+                      : length < shortest * (1 - kStrainCapSlack) ? shortest
+                                                                   : length;
+  // Coincident ends give no direction to push along (projectDistance leaves them).
+  if (bound == length || !(length > 1e-12f)) return 0;
+  projectDistance<float>(p[a].data(), p[b].data(), p[a][3], p[b][3], bound, 0.0f, 0.0f);
+  return std::abs(length - bound);
 }
 
 // max |L'/L - 1| over the edges [begin, end) heldRigid picks: what adaptive substeps watch

@@ -171,15 +171,14 @@ StressOutcome runStress(const Scene& scene, const StressLimits& limits, const Ru
 
 StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
                         const StressLimits& limits, const RunOptions& options) {
-  // "METHOD+adaptive": the method with adaptive substeps (kStressSubstepFactor); "METHOD+cap":
-  // with the strain cap at kStressStrainCap.
-  // Either may come first.
+  // "METHOD+adaptive": the method with adaptive substeps (kStressSubstepFactor); "METHOD+nocap":
+  // without the strain cap. Either may come first.
   std::string name = method;
   for (bool more = true; more;) {
     more = false;
     for (const auto& [tail, setting] :
          {std::pair<std::string, std::string>{"+adaptive", "solver.max_substep_factor=" + std::to_string(kStressSubstepFactor)},
-          {"+cap", "solver.strain_cap=" + std::to_string(kStressStrainCap)}})
+          {"+nocap", "solver.strain_cap=0"}})
       if (name.size() > tail.size() && name.ends_with(tail)) {
         name.resize(name.size() - tail.size());
         overrides.push_back(setting);
@@ -190,7 +189,7 @@ StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::str
   return runStress(loadScene(scene, overrides), limits, options);
 }
 
-std::string randomSceneJson(uint64_t seed, int substepFactor, double strainCap) {
+std::string randomSceneJson(uint64_t seed, int substepFactor, bool strainCap) {
   Random r{seed};
   Json s;
   s["name"] = "random_" + std::to_string(seed);
@@ -283,7 +282,7 @@ std::string randomSceneJson(uint64_t seed, int substepFactor, double strainCap) 
                  {"method", methods[r.integer(0, 3)]},
                  {"damping", r.chance(0.5) ? 0.0 : r.uniform(0.0, 5.0)}};
   if (substepFactor > 1) s["solver"]["max_substep_factor"] = substepFactor;
-  if (strainCap > 0) s["solver"]["strain_cap"] = strainCap;
+  if (!strainCap) s["solver"]["strain_cap"] = 0;
   s["duration"] = dt * r.integer(10, 40);
   return s.dump(2) + "\n";
 }

@@ -64,20 +64,17 @@ struct StressOutcome {
 // The most adaptive substeps the stress tools allow, as a multiple of a scene's own.
 constexpr int kStressSubstepFactor = 16;
 
-// The strain cap the stress tools try (SolverSettings::strainCap).
-constexpr double kStressStrainCap = 0.3;
-
 // Runs a scene (with `method` as its solver method unless empty; "METHOD+adaptive" also
-// turns on adaptive substeps, up to kStressSubstepFactor times the scene's, and "METHOD+cap"
-// the strain cap at kStressStrainCap) and checks it.
+// turns on adaptive substeps, up to kStressSubstepFactor times the scene's, and "METHOD+nocap"
+// turns the strain cap off) and checks it.
 StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
                         const StressLimits& limits, const RunOptions& options);
 StressOutcome runStress(const Scene& scene, const StressLimits& limits, const RunOptions& options);
 
 // A random scene (sheet, material, pins, boxes, handles, solver) within the valid ranges,
 // the same for the same seed on every machine, as scene JSON; a substepFactor over 1 turns
-// on adaptive substeps, up to that many times the scene's own, and a strainCap over 0 the
-// strain cap.
-std::string randomSceneJson(uint64_t seed, int substepFactor = 1, double strainCap = 0);
+// on adaptive substeps, up to that many times the scene's own; strainCap false turns the
+// strain cap off.
+std::string randomSceneJson(uint64_t seed, int substepFactor = 1, bool strainCap = true);
 
 }  // namespace crease

@@ -15,18 +15,18 @@ int main(int argc, char** argv) {
   std::vector<std::string> methods{"colored-gs"};
   int threads = 1, randomCount = 0;
   uint64_t seed = 1;
-  bool adaptive = false, cap = false;
+  bool adaptive = false, nocap = false;
   app.add_option("--suite", suite, "the suite file");
   app.add_option("--methods", methods,
                  "solver methods, one column each (the first is the one that must pass); METHOD+adaptive adds "
-                 "adaptive substeps (up to 16x), METHOD+cap the strain cap (0.3)")
+                 "adaptive substeps (up to 16x), METHOD+nocap turns the strain cap off")
       ->delimiter(',');
   app.add_option("--table", table, "write the markdown table here");
   app.add_option("--threads", threads, "worker threads")->check(CLI::Range(0, 4096));
   app.add_option("--random", randomCount, "run this many random scenes instead of the suite")->check(CLI::Range(0, 1 << 30));
   app.add_option("--seed", seed, "the first random scene's seed");
   app.add_flag("--adaptive", adaptive, "random scenes with adaptive substeps on (up to 16x their own)");
-  app.add_flag("--cap", cap, "random scenes with the strain cap on (0.3)");
+  app.add_flag("--nocap", nocap, "random scenes with the strain cap off");
   CLI11_PARSE(app, argc, argv);
 
   crease::RunOptions options;
@@ -36,13 +36,13 @@ int main(int argc, char** argv) {
     if (randomCount > 0) {
       for (uint64_t s = seed; s < seed + uint64_t(randomCount); ++s) {
         const std::string text = crease::randomSceneJson(s, adaptive ? crease::kStressSubstepFactor : 1,
-                                                         cap ? crease::kStressStrainCap : 0.0);
+                                                         !nocap);
         const auto outcome = crease::runStress(crease::parseScene(text, "random_" + std::to_string(s) + ".json"),
                                                crease::kSurvivalLimits, options);
         if (outcome.survival.empty()) continue;
         ok = false;
         std::cout << "random scene, seed " << s << " (replay: crease_stress --random 1 --seed " << s
-                  << (adaptive ? " --adaptive" : "") << (cap ? " --cap" : "") << "): " << crease::joinFailures(outcome.survival) << "\n"
+                  << (adaptive ? " --adaptive" : "") << (nocap ? " --nocap" : "") << "): " << crease::joinFailures(outcome.survival) << "\n"
                   << text << "\n";
       }
       std::cout << randomCount << " random scenes from seed " << seed << (ok ? ": all survive\n" : ": some failed\n");

@@ -7,10 +7,12 @@
 #include <Eigen/LU>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <numbers>
 #include <numeric>
+#include <ranges>
 #include <string>
 #include <chrono>
 #include <thread>
@@ -819,6 +821,7 @@ void bake(WorldState& w) {
   buildTethers(w.particles, w.pinned, tethered, w.tethers);
   w.tetherSweep = {{0, uint32_t(w.tethers.size())}, 1, false};  // one record per particle: one range
   w.useAvx2 = w.solver.vectorize && cpuHasAvx2();
+  w.strainCap = {};  // its adjacency names the old edge order
   w.needsBake = false;
 }
 
@@ -1116,6 +1119,142 @@ static double lap(std::chrono::steady_clock::time_point& since) {
   return ms;
 }
 
+// The particle-to-edge adjacency and per-particle box radius the strain cap's later passes
+// walk; built on first use after a bake (the bake clears it).
+static void buildStrainCapScratch(WorldState& w) {
+  StrainCapScratch& cap = w.strainCap;
+  const size_t n = w.particles.size();
+  cap.edgeStart.assign(n + 1, 0);
+  for (const auto& [a, b] : w.edges.particles) ++cap.edgeStart[a + 1], ++cap.edgeStart[b + 1];
+  for (size_t i = 0; i < n; ++i) cap.edgeStart[i + 1] += cap.edgeStart[i];
+  cap.edgesOf.resize(cap.edgeStart[n]);
+  std::vector<uint32_t> next(cap.edgeStart.begin(), cap.edgeStart.end() - 1);
+  for (uint32_t e = 0; e < w.edges.size(); ++e)
+    for (uint32_t i : w.edges.particles[e]) cap.edgesOf[next[i]++] = e;
+  cap.pending.assign((w.edges.size() + 63) / 64, 0);
+  cap.boxRadius.assign(n, -1.0f);
+  for (const SheetRecord& s : w.sheets)
+    if (s.systems & kSystemBoxCollision)
+      std::fill_n(cap.boxRadius.begin() + s.particleBegin, s.particleCount, 0.5f * s.material.thickness);
+}
+
+// The strain cap's passes after a substep's iterations (see substep); returns whether any ran
+// (each ends with the last box pass). Serial, in a fixed order: the same bits at any thread count.
+template <class BoxPass>
+static bool capStrain(WorldState& w, BoxPass&& lastBoxPass) {
+  ParticleStore& ps = w.particles;
+  const EdgeStore& es = w.edges;
+  StrainCapScratch& cap = w.strainCap;
+  const bool rigid = w.solver.method == SolverMethod::kPbd;
+  const float limit = w.solver.strainCap;
+  if (cap.particleMark.size() != ps.size()) {
+    cap.particleMark.assign(ps.size(), 0);
+    cap.pass = 0;
+  }
+  // Marks with a new pass number; on the rare wrap-around, clears them.
+  const auto nextPass = [&] {
+    if (++cap.pass == 0) {
+      std::fill(cap.particleMark.begin(), cap.particleMark.end(), 0);
+      cap.pass = 1;
+    }
+  };
+  const auto moved = [&](uint32_t i) {
+    if (ps.inverseMass(i) != 0 && cap.particleMark[i] != cap.pass) {
+      cap.particleMark[i] = cap.pass;
+      cap.moved.push_back(i);
+    }
+  };
+  const auto capEdges = [&](auto&& edges) {
+    float excess = 0;
+    for (const size_t e : edges)
+      if (const float x = capEdge(es, ps, e, limit, rigid); x > 0) {
+        excess += x;
+        moved(es.particles[e][0]);
+        moved(es.particles[e][1]);
+      }
+    return excess;
+  };
+  // The self-contacts at a particle this pass moved, in order; what they move counts as moved.
+  const auto selfContacts = [&] {
+    for (SelfContact& c : w.selfContacts) {
+      bool touched = false;
+      for (uint32_t i : c.particles) touched |= cap.particleMark[i] == cap.pass;
+      if (touched && solveSelfContact(ps, c))
+        for (uint32_t i : c.particles) moved(i);
+    }
+  };
+
+  float before = INFINITY;
+  size_t visits = 0;
+  bool ran = false;
+  for (size_t pass = 0; pass < WorldState::kStrainCapPasses && visits <= WorldState::kStrainCapEdgeVisits; ++pass) {
+    const bool reverse = pass % 2 == 1;
+    // A pass visits everything at first, and while the last one moved a quarter of the
+    // particles or more (gathering their edges cost more than visiting all: 1.5x the time a
+    // step on a small sheet strained all over).
+    const bool full = !w.strainCapActiveSet || pass == 0 || cap.moved.size() * 4 >= ps.size();
+    nextPass();
+    float excess;
+    if (full) {
+      cap.moved.clear();
+      const auto all = std::views::iota(size_t(0), es.size());
+      excess = reverse ? capEdges(all | std::views::reverse) : capEdges(all);
+      visits += es.size();
+    } else {
+      if (!cap.built()) buildStrainCapScratch(w);
+      // The edges at the particles the last pass moved, then those at the particles this one
+      // moves that come later in its order, taken in that order from a bitmap of the edges left
+      // to visit: this pass projects exactly what a pass over every edge would (boxes and
+      // self-contacts aside; tested). Reading the bitmap costs a word per 64 edges.
+      const auto later = [reverse](uint32_t x, uint32_t y) { return reverse ? x < y : x > y; };  // x after y
+      const auto mark = [&](uint32_t e) { cap.pending[e >> 6] |= uint64_t(1) << (e & 63); };
+      for (uint32_t i : cap.moved)
+        for (uint32_t k = cap.edgeStart[i]; k < cap.edgeStart[i + 1]; ++k) mark(cap.edgesOf[k]);
+      cap.moved.clear();
+      excess = 0;
+      const auto visit = [&](uint32_t e) {
+        ++visits;
+        const float x = capEdge(es, ps, e, limit, rigid);
+        if (!(x > 0)) return;
+        excess += x;
+        for (const uint32_t i : es.particles[e]) {
+          moved(i);
+          for (uint32_t k = cap.edgeStart[i]; k < cap.edgeStart[i + 1]; ++k)
+            if (const uint32_t f = cap.edgesOf[k]; later(f, e)) mark(f);
+        }
+      };
+      // Each word is read again after a visit, which may have marked a later edge in it.
+      const size_t words = cap.pending.size();
+      for (size_t k = 0; k < words; ++k) {
+        const size_t word = reverse ? words - 1 - k : k;
+        while (const uint64_t bits = cap.pending[word]) {
+          const int bit = reverse ? 63 - std::countl_zero(bits) : std::countr_zero(bits);
+          cap.pending[word] = bits & ~(uint64_t(1) << bit);
+          visit(uint32_t(word * 64 + size_t(bit)));
+        }
+      }
+    }
+    if (!(excess > 0)) break;
+    selfContacts();
+    if (full) {
+      lastBoxPass();
+      for (const BoxContact& c : w.contacts) moved(c.particle);
+    } else {  // the last box pass over the particles moved
+      w.contacts.clear();
+      for (uint32_t b = 0; b < w.boxes.size(); ++b)
+        for (uint32_t i : cap.moved)
+          if (const float radius = cap.boxRadius[i]; radius >= 0)
+            findBoxContact(ps, i, w.boxes[b], b, w.boxes[b].min, w.boxes[b].max, radius, 0.0f, w.contacts);
+      solveBoxContacts(ps, w.contacts, w.boxes);
+    }
+    ++w.profile.strainCapPasses;
+    ran = true;
+    if (!(excess < 2 * before)) break;
+    before = excess;
+  }
+  return ran;
+}
+
 // One substep of DESIGN 1.1.
 static void substep(WorldState& w, float h) {
   const double tEnd = w.time + h;
@@ -1221,24 +1360,11 @@ static void substep(WorldState& w, float h) {
   // back: the cap gives up once a pass ends with twice the one before. (Stopping once a pass
   // cut it by less than a twentieth, or made no new low in 8 passes, left the stress suite's
   // swing at 1 x 2 peaking at 3.2 and 1.05: the excess is not monotone while a correction
-  // travels.)
+  // travels.) The first pass visits every edge and box; the ones after it only what touches a
+  // particle the pass before moved (StrainCapScratch), since nothing else has changed.
   bool boxed = false;  // the last pass ended with the box pass
-  const size_t capPasses = std::min(WorldState::kStrainCapEdgeVisits / std::max<size_t>(w.edges.size(), 1),
-                                    WorldState::kStrainCapPasses);
-  if (w.solver.strainCap > 0 && capPasses >= 2) {
-    const bool rigid = w.solver.method == SolverMethod::kPbd;
-    float before = INFINITY;
-    for (size_t pass = 0; pass < capPasses; ++pass) {
-      const float excess = capStrain(w.edges, ps, w.solver.strainCap, rigid, pass % 2 == 1);
-      if (!(excess > 0)) break;
-      ++prof.strainCapPasses;
-      if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
-      lastBoxPass();
-      boxed = true;
-      if (!(excess < 2 * before)) break;
-      before = excess;
-    }
-  }
+  if (w.solver.strainCap > 0 && w.edges.size() <= WorldState::kStrainCapEdges)
+    boxed = capStrain(w, lastBoxPass);
   if (!boxed) lastBoxPass();
 
   prof.solveMs += lap(clock);

@@ -93,6 +93,18 @@ struct SweepRanges {
   uint32_t count(size_t range) const { return start[range + 1] - start[range]; }
 };
 
+// What the strain cap's passes after the first one need (World's substep): they visit only the
+// edges at particles the pass before moved.
+struct StrainCapScratch {
+  std::vector<uint32_t> edgeStart, edgesOf;  // particle i's edges: edgesOf[edgeStart[i], edgeStart[i + 1])
+  std::vector<float> boxRadius;  // per particle: its sheet's half-thickness, or -1 without box collision
+  std::vector<uint64_t> pending;  // a bit per edge: left to visit in this pass (all clear between passes)
+  std::vector<uint32_t> particleMark;  // the pass that last moved it
+  std::vector<uint32_t> moved;  // the particles this pass moved
+  uint32_t pass = 0;  // a running count, so the marks need no clearing
+  bool built() const { return !edgeStart.empty(); }
+};
+
 class WorldState {
  public:
   ParticleStore particles;
@@ -118,6 +130,7 @@ class WorldState {
   int32_t substepsNow = 0;
   int32_t substepsHeld = 0;  // 1: doubling stopped helping; no more tries until a step ends under the limit
   std::vector<float> strainScratch;  // one maximum per block of edges
+  StrainCapScratch strainCap;        // built the first time the cap passes again after a bake
   std::vector<std::byte> stepStart;   // the dynamic state at the step's start (adaptive substeps)
   std::vector<double> stepStartEnergy;  // J, each sheet's at the step's start (adaptive substeps' energy bound)
   int threads = 1;
@@ -149,14 +162,17 @@ class WorldState {
   // cells (a regular grid's short sides reach it at an aspect ratio of about 15).
   static constexpr float kLateEdgeFraction = 0.1f;
   // The strain cap's passes a substep at most (SolverSettings::strainCap): the stress suite's
-  // swing at the defaults still peaked at 1.26 after 32. Fewer in a world of more than 4,096
-  // edges, so that a substep's passes visit at most kStrainCapEdgeVisits edges, and none where
-  // that leaves fewer than 2 (more than 131,072 edges): a large sheet strained all over (256 x
-  // 256 hung at 1 x 5 in its first second) gains nothing from the passes it could afford (one
-  // raised its peak strain from 0.74 to 0.84), and 64 of them tripled its step.
+  // swing at the defaults still peaked at 1.26 after 32. They stop sooner once they have
+  // visited kStrainCapEdgeVisits edges, and a world of more than kStrainCapEdges edges gets
+  // none: a large sheet strained all over (256 x 256 hung at 1 x 5 in its first second) gains
+  // nothing from them (its peak strain rose from 0.74 to 0.83, and to 0.84 with 8 times the
+  // visits), and 64 full passes tripled its step.
   static constexpr size_t kStrainCapPasses = 64;
   static constexpr size_t kStrainCapEdgeVisits = size_t(1) << 18;
+  static constexpr size_t kStrainCapEdges = size_t(1) << 17;
   bool banding = true;
+  // false: every pass of the strain cap visits every edge and particle (tests compare the two).
+  bool strainCapActiveSet = true;
 };
 
 // Colours the constraint graph, permutes the stores so every colour is one range, and

@@ -10,10 +10,11 @@
 using namespace crease;
 
 namespace {
-// The stress suite's swing (a sheet hung by two corners swings into a box) at 1 x 2.
+// The stress suite's swing (a sheet hung by two corners swings into a box) at 1 x 2, without
+// the strain cap, which would hold it together on its own (test_strain_cap.cpp).
 const std::string kSwing = "stress/swing.json";
-const std::string kFixed = "solver={}";
-const std::string kAdaptive = R"(solver={"max_substep_factor": 16})";
+const std::string kFixed = R"(solver={"strain_cap": 0})";
+const std::string kAdaptive = R"(solver={"max_substep_factor": 16, "strain_cap": 0})";
 }  // namespace
 
 TEST_CASE("adaptive substeps: the swing at 1 x 2 holds together with them and tears without", "[physics][adaptive]") {
@@ -268,7 +269,7 @@ TEST_CASE("adaptive substeps: a sheet dropped on a post tries the most before it
     "sheet": { "grid": { "size": [0.2, 0.2], "resolution": [21, 21], "origin": [0, 1.0, 0] },
                "systems": ["stretch", "bend", "box_collision"] },
     "boxes": [ { "min": [0.08, 0.0, 0.08], "max": [0.12, 0.5, 0.12] } ],
-    "solver": { "substeps": 1, "iterations": 2, "max_substep_factor": 16 } })");
+    "solver": { "substeps": 1, "iterations": 2, "max_substep_factor": 16, "strain_cap": 0 } })");
   RunOptions options;
   const Metrics adaptive = runScene(loadScene(file), options);
   const Metrics fixed = runScene(loadScene(file, {"solver.max_substep_factor=1"}), options);

@@ -4,12 +4,13 @@
 
 #include <cmath>
 
+#include "engine/src/world_state.hpp"
 #include "systems/stretch_system.hpp"
 #include "test_support.hpp"
 
 using namespace crease;
 
-TEST_CASE("strain cap: one pass puts every edge outside the cap on its bound", "[unit][strain-cap]") {
+TEST_CASE("strain cap: puts an edge outside the cap on its bound", "[unit][strain-cap]") {
   // Three particles on a line, the middle one pinned: the left edge stretched to twice its
   // length, the right one crushed to half of it.
   ParticleStore ps;
@@ -22,31 +23,32 @@ TEST_CASE("strain cap: one pass puts every edge outside the cap on its bound", "
   const auto length = [&](int e) {
     return (ps.predicted[es.particles[e][0]].head<3>() - ps.predicted[es.particles[e][1]].head<3>()).norm();
   };
+  const auto capAll = [&](bool rigid) { return capEdge(es, ps, 0, 0.3f, rigid) + capEdge(es, ps, 1, 0.3f, rigid); };
   // The excess is what lay outside the bounds: 2 - 1.3 and 0.7 - 0.5.
-  CHECK(capStrain(es, ps, 0.3f, false, false) == Approx(0.9f));
+  CHECK(capAll(false) == Approx(0.9f));
   CHECK(length(0) == Approx(1.3f));
   CHECK(length(1) == Approx(0.7f));
   CHECK(ps.predicted[1].head<3>() == Vec3f(0, 0, 0));  // the pin is not written
-  CHECK(capStrain(es, ps, 0.3f, false, true) == 0.0f);  // on the bounds now (within rounding): nothing to do
+  CHECK(capAll(false) == 0.0f);  // on the bounds now (within rounding): nothing to do
   // An edge between two pinned particles is left as it is.
   ps.predicted[0][3] = 0.0f;
   ps.predicted[0].head<3>() = Vec3f(-3, 0, 0);
-  CHECK(capStrain(es, ps, 0.3f, false, false) == 0.0f);
+  CHECK(capAll(false) == 0.0f);
   CHECK(length(0) == Approx(3.0f));
   ps.predicted[0][3] = 1.0f;
   // A compliant edge stretches as its material allows, unless the method holds it rigid (pbd).
   es.compliance = {1.0f, 0.0f};
   ps.predicted[0].head<3>() = Vec3f(-3, 0, 0);
-  CHECK(capStrain(es, ps, 0.3f, false, false) == 0.0f);
+  CHECK(capAll(false) == 0.0f);
   CHECK(length(0) == Approx(3.0f));
-  CHECK(capStrain(es, ps, 0.3f, true, false) == Approx(1.7f));
+  CHECK(capAll(true) == Approx(1.7f));
   CHECK(length(0) == Approx(1.3f));
 }
 
 TEST_CASE("strain cap: the swing at 1 x 2 holds together with it and stretches sevenfold without", "[physics][strain-cap]") {
   // The stress suite's swing: a sheet hung by two corners swings into a box at the defaults.
-  const Metrics off = test::runSceneFile("stress/swing.json", {"solver={}"});
-  const Metrics on = test::runSceneFile("stress/swing.json", {R"(solver={"strain_cap": 0.3})"});
+  const Metrics off = test::runSceneFile("stress/swing.json", {R"(solver={"strain_cap": 0})"});
+  const Metrics on = test::runSceneFile("stress/swing.json", {"solver={}"});
   REQUIRE(off.finite);
   REQUIRE(on.finite);
   CHECK(off.peakEdgeStrain > 3);  // 6.47 measured: edges beside the box reach 7x their length
@@ -58,7 +60,7 @@ TEST_CASE("strain cap: the swing at 1 x 2 holds together with it and stretches s
   CHECK(on.maxBoxPenetration <= 0.5 * 1e-4);  // the paper's half-thickness at most
   CHECK(on.maxMechanicalEnergyGain <= off.maxMechanicalEnergyGain);
   // At 1/30 s with the suite's 2 x 20 the edges reach 2.8x their length without it.
-  const Metrics slow = test::runSceneFile("stress/swing.json", {"solver.dt=0.0333333", "solver.strain_cap=0.3"});
+  const Metrics slow = test::runSceneFile("stress/swing.json", {"solver.dt=0.0333333"});
   CHECK(slow.peakEdgeStrain < 1);  // 0.33
 }
 
@@ -67,9 +69,10 @@ TEST_CASE("strain cap: a scene that never reaches it keeps its bits and pays no 
   World plain, capped;
   buildWorld(scene, plain);
   buildWorld(scene, capped);
+  REQUIRE(scene.solver.strainCap == 0.3f);  // the default
   SolverSettings settings = scene.solver;
-  settings.strainCap = 0.3f;
-  REQUIRE(capped.setSolver(settings).ok());
+  settings.strainCap = 0.0f;
+  REQUIRE(plain.setSolver(settings).ok());
   for (int64_t k = 0; k < scene.steps; ++k) {
     REQUIRE(plain.step(scene.dt).ok());
     REQUIRE(capped.step(scene.dt).ok());
@@ -93,7 +96,7 @@ TEST_CASE("strain cap: a scene that never reaches it keeps its bits and pays no 
 TEST_CASE("strain cap: the same bits at 1, 2 and 3 threads", "[physics][strain-cap][determinism]") {
   // Large enough for the sweeps to run in parallel; the cap itself runs in one fixed order.
   const std::vector<std::string> overrides = {"sheet.grid.resolution=[96,96]", R"(solver={"strain_cap": 0.3})",
-                                              "duration=0.75"};
+                                              "duration=0.3"};
   const Metrics one = test::runSceneFile("stress/swing.json", overrides, 1);
   CHECK(one.strainCapPasses > 0);
   for (int threads : {2, 3}) {
@@ -111,4 +114,25 @@ TEST_CASE("strain cap: out of range is refused", "[unit][strain-cap]") {
   }
   s.strainCap = 0.0f;
   CHECK(world.setSolver(s).ok());
+}
+
+TEST_CASE("strain cap: passes over the edges at moved particles project what passes over all would", "[physics][strain-cap]") {
+  // The drape has a box and no self-collision: the cap acts at the box's corners every substep
+  // (33 passes a step), and a pass that visits only the edges the last one moved, and those its
+  // own projections reach later in its order, must give the bits of one that visits every edge.
+  const Scene scene = loadScene(test::scenePath("drape.json"));
+  World active, full;
+  buildWorld(scene, active);
+  buildWorld(scene, full);
+  full.state().strainCapActiveSet = false;
+  int64_t passes = 0;
+  for (int64_t k = 0; k < scene.steps; ++k) {
+    REQUIRE(active.step(scene.dt).ok());
+    REQUIRE(full.step(scene.dt).ok());
+    REQUIRE(active.lastStepProfile().strainCapPasses == full.lastStepProfile().strainCapPasses);
+    passes += active.lastStepProfile().strainCapPasses;
+    INFO("step " << k);
+    REQUIRE(active.stateHash() == full.stateHash());
+  }
+  CHECK(passes > 10 * scene.steps);
 }

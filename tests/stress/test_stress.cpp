@@ -23,24 +23,26 @@ TEST_CASE("stress: the default method passes every row of the suite, and survive
   }
 }
 
-TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps and with the strain cap too (a "
+TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too and without the strain cap (a "
           "failure names its seed)",
           "[stress][random]") {
   RunOptions options;
   // With adaptive substeps, seeds 7, 64, 75 and 129 gained energy before raised steps in
   // scenes no driver moves were bounded (README "Adaptive substeps").
-  enum Mode { kPlain, kAdaptive, kCap };
-  for (const Mode mode : {kPlain, kAdaptive, kCap})
+  enum Mode { kDefault, kAdaptive, kNoCap };
+  for (const Mode mode : {kDefault, kAdaptive, kNoCap})
     for (uint64_t seed = 1; seed <= 200; ++seed) {
-      const std::string text =
-          randomSceneJson(seed, mode == kAdaptive ? kStressSubstepFactor : 1, mode == kCap ? kStressStrainCap : 0.0);
+      const std::string text = randomSceneJson(seed, mode == kAdaptive ? kStressSubstepFactor : 1, mode != kNoCap);
       const StressOutcome outcome =
           runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
       INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed
-                   << (mode == kAdaptive ? " --adaptive" : mode == kCap ? " --cap" : "") << "): "
+                   << (mode == kAdaptive ? " --adaptive" : mode == kNoCap ? " --nocap" : "") << "): "
                    << joinFailures(outcome.survival) << "\n" << text);
       CHECK(outcome.survival.empty());
     }
+  const std::string plain = randomSceneJson(7), uncapped = randomSceneJson(7, 1, false);
+  CHECK(plain.find("strain_cap") == std::string::npos);  // the default
+  CHECK(uncapped.find("\"strain_cap\": 0") != std::string::npos);
   CHECK(randomSceneJson(7) == randomSceneJson(7));
   CHECK(randomSceneJson(7) != randomSceneJson(8));
 }

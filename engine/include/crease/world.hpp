@@ -68,19 +68,20 @@ struct SolverSettings {
   // the particles.
   int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
   float strainLimit = 0.05f;         // > 0
-  // Strain cap (README "Strain cap", after Provot 1995), off unless strainCap > 0: after each
-  // substep's iterations, an edge the solve holds rigid (as above) with a free end that is
-  // longer than (1 + strainCap) or shorter than (1 - strainCap) times its rest length is
-  // projected to that bound, the edges in turn, then the substep's self-contacts and a
-  // frictionless box pass; pass after pass, alternating the edges' order, until one finds no
-  // such edge, ends with twice the excess of the one before, or the passes reach 64 (fewer in
-  // a world of more than 4,096 edges: about 262,144 edge visits a substep; none beyond 131,072
-  // edges). Where a box stops part of a sheet and the rest moves on, the edges beside it
-  // stretch or crush several times over at few iterations, and the cap holds them. A substep
-  // without such an edge pays one read of the edges and is otherwise unchanged, to the bit;
-  // one where contacts keep edges outside the cap (a sheet resting on a post at 1 x 2) pays
-  // every pass, every substep.
-  float strainCap = 0.0f;            // in [0, 1); 0 skips it
+  // Strain cap (README "Strain cap", after Provot 1995), on by default: after each substep's
+  // iterations, an edge the solve holds rigid (as above) with a free end that is longer than
+  // (1 + strainCap) or shorter than (1 - strainCap) times its rest length is projected to that
+  // bound, the edges in turn, then the self-contacts at the particles moved and a frictionless
+  // box pass; pass after pass, alternating the edges' order, until one finds no such edge, ends
+  // with twice the excess of the one before, or the passes reach 64 or about 262,144 edge
+  // visits (none in a world of more than 131,072 edges). The first pass visits every edge;
+  // later ones only the edges at particles the pass before moved (all of them again while it
+  // moved a quarter of the particles). Where a box stops part of a sheet and the rest moves on,
+  // the edges beside it stretch or crush several times over at few iterations, and the cap
+  // holds them. A substep without such an edge pays one read of the edges and is otherwise
+  // unchanged, to the bit; one where contacts keep edges outside the cap (a sheet resting on a
+  // post at 1 x 2) pays for its passes every substep. 0 turns it off.
+  float strainCap = 0.3f;            // in [0, 1); 0 skips it
 };
 
 struct SheetDesc {
