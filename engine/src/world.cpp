@@ -12,7 +12,6 @@
 #include <cstring>
 #include <numbers>
 #include <numeric>
-#include <ranges>
 #include <string>
 #include <chrono>
 #include <thread>
@@ -1119,8 +1118,8 @@ static double lap(std::chrono::steady_clock::time_point& since) {
   return ms;
 }
 
-// The particle-to-edge adjacency and per-particle box radius the strain cap's later passes
-// walk; built on first use after a bake (the bake clears it).
+// The strain cap's scratch (StrainCapScratch), built on its first use after a bake (which
+// clears it).
 static void buildStrainCapScratch(WorldState& w) {
   StrainCapScratch& cap = w.strainCap;
   const size_t n = w.particles.size();
@@ -1136,6 +1135,8 @@ static void buildStrainCapScratch(WorldState& w) {
   for (const SheetRecord& s : w.sheets)
     if (s.systems & kSystemBoxCollision)
       std::fill_n(cap.boxRadius.begin() + s.particleBegin, s.particleCount, 0.5f * s.material.thickness);
+  cap.particleMark.assign(n, 0);
+  cap.pass = 0;
 }
 
 // The strain cap's passes after a substep's iterations (see substep); returns whether any ran
@@ -1145,12 +1146,9 @@ static bool capStrain(WorldState& w, BoxPass&& lastBoxPass) {
   ParticleStore& ps = w.particles;
   const EdgeStore& es = w.edges;
   StrainCapScratch& cap = w.strainCap;
+  if (!cap.built()) buildStrainCapScratch(w);
   const bool rigid = w.solver.method == SolverMethod::kPbd;
   const float limit = w.solver.strainCap;
-  if (cap.particleMark.size() != ps.size()) {
-    cap.particleMark.assign(ps.size(), 0);
-    cap.pass = 0;
-  }
   // Marks with a new pass number; on the rare wrap-around, clears them.
   const auto nextPass = [&] {
     if (++cap.pass == 0) {
@@ -1164,17 +1162,18 @@ static bool capStrain(WorldState& w, BoxPass&& lastBoxPass) {
       cap.moved.push_back(i);
     }
   };
-  const auto capEdges = [&](auto&& edges) {
-    float excess = 0;
-    for (const size_t e : edges)
-      if (const float x = capEdge(es, ps, e, limit, rigid); x > 0) {
-        excess += x;
-        moved(es.particles[e][0]);
-        moved(es.particles[e][1]);
-      }
-    return excess;
+  float excess = 0;  // this pass's, summed (m)
+  // Caps edge e; whether it was projected.
+  const auto project = [&](size_t e) {
+    const float x = capEdge(es, ps, e, limit, rigid);
+    if (!(x > 0)) return false;
+    excess += x;
+    moved(es.particles[e][0]);
+    moved(es.particles[e][1]);
+    return true;
   };
   // The self-contacts at a particle this pass moved, in order; what they move counts as moved.
+  // (Each pass reads every contact's four marks.)
   const auto selfContacts = [&] {
     for (SelfContact& c : w.selfContacts) {
       bool touched = false;
@@ -1187,41 +1186,36 @@ static bool capStrain(WorldState& w, BoxPass&& lastBoxPass) {
   float before = INFINITY;
   size_t visits = 0;
   bool ran = false;
-  for (size_t pass = 0; pass < WorldState::kStrainCapPasses && visits <= WorldState::kStrainCapEdgeVisits; ++pass) {
+  for (size_t pass = 0; pass < WorldState::kStrainCapPasses && visits < WorldState::kStrainCapEdgeVisits; ++pass) {
     const bool reverse = pass % 2 == 1;
-    // A pass visits everything at first, and while the last one moved a quarter of the
-    // particles or more (gathering their edges cost more than visiting all: 1.5x the time a
-    // step on a small sheet strained all over).
+    // A pass visits everything at first, and after one that moved a quarter of the particles
+    // or more (gathering their edges cost more than visiting all: 1.25x the step of a small
+    // sheet strained all over, README "Strain cap").
     const bool full = !w.strainCapActiveSet || pass == 0 || cap.moved.size() * 4 >= ps.size();
     nextPass();
-    float excess;
+    excess = 0;
     if (full) {
       cap.moved.clear();
-      const auto all = std::views::iota(size_t(0), es.size());
-      excess = reverse ? capEdges(all | std::views::reverse) : capEdges(all);
-      visits += es.size();
+      const size_t n = es.size();
+      for (size_t k = 0; k < n; ++k) project(reverse ? n - 1 - k : k);
+      visits += n;
     } else {
-      if (!cap.built()) buildStrainCapScratch(w);
       // The edges at the particles the last pass moved, then those at the particles this one
       // moves that come later in its order, taken in that order from a bitmap of the edges left
-      // to visit: this pass projects exactly what a pass over every edge would (boxes and
-      // self-contacts aside; tested). Reading the bitmap costs a word per 64 edges.
+      // to visit. An edge neither end of which has moved since its last visit would not be
+      // projected, so this pass projects what a pass over every edge would (README "Strain
+      // cap" says when the bits differ; tested). Reading the bitmap costs a word per 64 edges.
       const auto later = [reverse](uint32_t x, uint32_t y) { return reverse ? x < y : x > y; };  // x after y
       const auto mark = [&](uint32_t e) { cap.pending[e >> 6] |= uint64_t(1) << (e & 63); };
       for (uint32_t i : cap.moved)
         for (uint32_t k = cap.edgeStart[i]; k < cap.edgeStart[i + 1]; ++k) mark(cap.edgesOf[k]);
       cap.moved.clear();
-      excess = 0;
       const auto visit = [&](uint32_t e) {
         ++visits;
-        const float x = capEdge(es, ps, e, limit, rigid);
-        if (!(x > 0)) return;
-        excess += x;
-        for (const uint32_t i : es.particles[e]) {
-          moved(i);
+        if (!project(e)) return;
+        for (const uint32_t i : es.particles[e])
           for (uint32_t k = cap.edgeStart[i]; k < cap.edgeStart[i + 1]; ++k)
             if (const uint32_t f = cap.edgesOf[k]; later(f, e)) mark(f);
-        }
       };
       // Each word is read again after a visit, which may have marked a later edge in it.
       const size_t words = cap.pending.size();
@@ -1360,8 +1354,8 @@ static void substep(WorldState& w, float h) {
   // back: the cap gives up once a pass ends with twice the one before. (Stopping once a pass
   // cut it by less than a twentieth, or made no new low in 8 passes, left the stress suite's
   // swing at 1 x 2 peaking at 3.2 and 1.05: the excess is not monotone while a correction
-  // travels.) The first pass visits every edge and box; the ones after it only what touches a
-  // particle the pass before moved (StrainCapScratch), since nothing else has changed.
+  // travels.) The first pass visits every edge and every particle's boxes; later ones, mostly,
+  // the edges at the particles moved since (capStrain).
   bool boxed = false;  // the last pass ended with the box pass
   if (w.solver.strainCap > 0 && w.edges.size() <= WorldState::kStrainCapEdges)
     boxed = capStrain(w, lastBoxPass);

@@ -93,8 +93,8 @@ struct SweepRanges {
   uint32_t count(size_t range) const { return start[range + 1] - start[range]; }
 };
 
-// What the strain cap's passes after the first one need (World's substep): they visit only the
-// edges at particles the pass before moved.
+// The strain cap's bookkeeping (World's substep): which particles each pass moved, and for the
+// passes after the first, which visit the edges at those particles, where those edges are.
 struct StrainCapScratch {
   std::vector<uint32_t> edgeStart, edgesOf;  // particle i's edges: edgesOf[edgeStart[i], edgeStart[i + 1])
   std::vector<float> boxRadius;  // per particle: its sheet's half-thickness, or -1 without box collision
@@ -171,7 +171,8 @@ class WorldState {
   static constexpr size_t kStrainCapEdgeVisits = size_t(1) << 18;
   static constexpr size_t kStrainCapEdges = size_t(1) << 17;
   bool banding = true;
-  // false: every pass of the strain cap visits every edge and particle (tests compare the two).
+  // false: every pass of the strain cap visits every edge and runs the box pass over every
+  // particle (the self-contacts are the same either way; tests compare the two).
   bool strainCapActiveSet = true;
 };
 

@@ -95,7 +95,7 @@ TEST_CASE("strain cap: a scene that never reaches it keeps its bits and pays no 
 
 TEST_CASE("strain cap: the same bits at 1, 2 and 3 threads", "[physics][strain-cap][determinism]") {
   // Large enough for the sweeps to run in parallel; the cap itself runs in one fixed order.
-  const std::vector<std::string> overrides = {"sheet.grid.resolution=[96,96]", R"(solver={"strain_cap": 0.3})",
+  const std::vector<std::string> overrides = {"sheet.grid.resolution=[96,96]", "solver={}",
                                               "duration=0.3"};
   const Metrics one = test::runSceneFile("stress/swing.json", overrides, 1);
   CHECK(one.strainCapPasses > 0);
