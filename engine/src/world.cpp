@@ -1230,6 +1230,7 @@ static bool capStrain(WorldState& w, BoxPass&& lastBoxPass) {
     }
     if (!(excess > 0)) break;
     selfContacts();
+    visits += w.selfContacts.size();  // each read counts against the budget too
     if (full) {
       lastBoxPass();
       for (const BoxContact& c : w.contacts) moved(c.particle);

@@ -163,7 +163,7 @@ class WorldState {
   static constexpr float kLateEdgeFraction = 0.1f;
   // The strain cap's passes a substep at most (SolverSettings::strainCap): the stress suite's
   // swing at the defaults still peaked at 1.26 after 32. They stop sooner once they have
-  // visited kStrainCapEdgeVisits edges, and a world of more than kStrainCapEdges edges gets
+  // visited kStrainCapEdgeVisits edges and self-contacts, and a world of more than kStrainCapEdges edges gets
   // none: a large sheet strained all over (256 x 256 hung at 1 x 5 in its first second) gains
   // nothing from them (its peak strain rose from 0.74 to 0.83, and to 0.84 with 8 times the
   // visits), and 64 full passes tripled its step.

@@ -74,7 +74,7 @@ struct SolverSettings {
   // bound, the edges in turn, then the self-contacts at the particles moved and a frictionless
   // box pass; pass after pass, alternating the edges' order, until one finds no such edge, ends
   // with twice the excess of the one before, or the passes reach 64 or about 262,144 edge
-  // visits (none in a world of more than 131,072 edges). The first pass visits every edge;
+  // visits and self-contact reads (none in a world of more than 131,072 edges). The first pass visits every edge;
   // later ones only the edges at particles the pass before moved (all of them again while it
   // moved a quarter of the particles). Where a box stops part of a sheet and the rest moves on,
   // the edges beside it stretch or crush several times over at few iterations, and the cap
