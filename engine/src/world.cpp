@@ -1118,6 +1118,20 @@ static double lap(std::chrono::steady_clock::time_point& since) {
   return ms;
 }
 
+// The last box pass of a substep (see substep) over the particles forEachParticle names:
+// it calls visit(i, radius) for each, i free and radius its sheet's half-thickness. Contacts
+// are found box by box (the same order as findBoxContacts' for one sheet) and solved without
+// friction.
+template <class ForEachParticle>
+static void pushOutOfBoxes(WorldState& w, ForEachParticle&& forEachParticle) {
+  w.contacts.clear();
+  for (uint32_t b = 0; b < w.boxes.size(); ++b)
+    forEachParticle([&](uint32_t i, float radius) {
+      findBoxContact(w.particles, i, w.boxes[b], b, w.boxes[b].min, w.boxes[b].max, radius, 0.0f, w.contacts);
+    });
+  solveBoxContacts(w.particles, w.contacts, w.boxes);
+}
+
 // The strain cap's scratch (StrainCapScratch), built on its first use after a bake (which
 // clears it).
 static void buildStrainCapScratch(WorldState& w) {
@@ -1235,12 +1249,10 @@ static bool capStrain(WorldState& w, BoxPass&& lastBoxPass) {
       lastBoxPass();
       for (const BoxContact& c : w.contacts) moved(c.particle);
     } else {  // the last box pass over the particles moved
-      w.contacts.clear();
-      for (uint32_t b = 0; b < w.boxes.size(); ++b)
+      pushOutOfBoxes(w, [&](auto&& visit) {
         for (uint32_t i : cap.moved)
-          if (const float radius = cap.boxRadius[i]; radius >= 0)
-            findBoxContact(ps, i, w.boxes[b], b, w.boxes[b].min, w.boxes[b].max, radius, 0.0f, w.contacts);
-      solveBoxContacts(ps, w.contacts, w.boxes);
+          if (const float radius = cap.boxRadius[i]; radius >= 0) visit(i, radius);
+      });
     }
     ++w.profile.strainCapPasses;
     ran = true;
@@ -1338,13 +1350,12 @@ static void substep(WorldState& w, float h) {
   // and pushes them out along the face they crossed, without friction.
   const auto lastBoxPass = [&] {
     if (prof.boxCollisionPasses == 0) return;
-    w.contacts.clear();
-    for (const SheetRecord& s : w.sheets)
-      if (s.systems & kSystemBoxCollision)
-        findBoxContacts(ps, s.particleBegin, s.particleBegin + s.particleCount, w.boxes, 0.0f,
-                        0.5f * s.material.thickness, 0.0f, w.contacts);
-    for (BoxContact& c : w.contacts) c.friction = 0.0f;
-    solveBoxContacts(ps, w.contacts, w.boxes);
+    pushOutOfBoxes(w, [&](auto&& visit) {
+      for (const SheetRecord& s : w.sheets)
+        if (s.systems & kSystemBoxCollision)
+          for (uint32_t i = s.particleBegin; i < s.particleBegin + s.particleCount; ++i)
+            if (ps.inverseMass(i) != 0.0f) visit(i, 0.5f * s.material.thickness);
+    });
   };
   // The strain cap (SolverSettings::strainCap). Each pass ends with the self-contacts and the
   // last box pass, or the cap would pull layers through each other and particles into boxes.
