@@ -10,7 +10,8 @@ option(CREASE_BUILD_FUZZERS "Build the libFuzzer targets (clang; with ASan + UBS
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# Release unless told otherwise, when built on its own (a host's add_subdirectory keeps the host's).
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
@@ -57,6 +58,8 @@ add_library(crease_engine
 )
 add_library(crease::crease ALIAS crease_engine)
 set_target_properties(crease_engine PROPERTIES EXPORT_NAME crease OUTPUT_NAME crease)
+# The public headers use std::span: hosts compile them as C++20 (or later) too.
+target_compile_features(crease_engine PUBLIC cxx_std_20)
 target_include_directories(crease_engine
   PUBLIC  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/engine/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${PROJECT_SOURCE_DIR})

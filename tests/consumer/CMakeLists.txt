@@ -2,7 +2,7 @@
 # installed package (find_package) or as a source tree (add_subdirectory, CREASE_SOURCE).
 cmake_minimum_required(VERSION 3.20)
 project(crease_consumer LANGUAGES CXX)
-set(CMAKE_CXX_STANDARD 20)
+# No CMAKE_CXX_STANDARD here: crease::crease carries C++20 to its hosts (tested by building so).
 if(CREASE_SOURCE)
   set(CREASE_BUILD_TESTS OFF CACHE BOOL "" FORCE)
   set(CREASE_BUILD_BENCHMARKS OFF CACHE BOOL "" FORCE)
