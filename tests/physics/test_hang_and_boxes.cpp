@@ -68,6 +68,41 @@ TEST_CASE("box: a sheet dropped on a box never ends a step inside it and comes t
   CHECK(scene.world.measure(scene.sheet).maxSpeed < 1e-3);
 }
 
+TEST_CASE("box: sheets of one world rest on a box each at its own half-thickness; one without box collision falls through",
+          "[physics][box]") {
+  // Three 10 cm sheets side by side over one box: the last box pass (and the strain cap's)
+  // must give each sheet its own radius and skip the sheet that has no box collision.
+  World world;
+  const auto sheet = [&](float x, float thickness, uint32_t systems) {
+    SheetDesc s = test::gridSheet(test::squareGrid(0.1f, 11, {x, 0.05f, -0.05f}), systems);
+    s.material.thickness = thickness;
+    SheetId id;
+    REQUIRE(world.addSheet(s, &id).ok());
+    return id;
+  };
+  const SheetId thin = sheet(-0.35f, 1e-4f, kSystemStretch | kSystemBend | kSystemBoxCollision);
+  const SheetId thick = sheet(-0.05f, 4e-4f, kSystemStretch | kSystemBend | kSystemBoxCollision);
+  const SheetId ghost = sheet(0.25f, 1e-4f, kSystemStretch | kSystemBend);
+  BoxDesc b;
+  b.min = {-0.5f, -0.1f, -0.2f}, b.max = {0.5f, 0.0f, 0.2f}, b.friction = 0.5f;
+  REQUIRE(world.addBox(b, nullptr).ok());
+  SolverSettings solver;
+  solver.iterations = 10;
+  solver.damping = 1.0f;
+  REQUIRE(world.setSolver(solver).ok());
+  for (int k = 0; k < 120; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
+  const auto heights = [&](SheetId id) {
+    std::vector<Vec3> x(world.particleCount(id));
+    world.copyPositions(id, x);
+    std::vector<float> y;
+    for (const Vec3& p : x) y.push_back(p.y);
+    return y;
+  };
+  for (float y : heights(thin)) CHECK(y == Approx(0.5e-4).margin(1e-5));
+  for (float y : heights(thick)) CHECK(y == Approx(2e-4).margin(1e-5));
+  for (float y : heights(ghost)) CHECK(y < -1.0f);  // 2 s of free fall from 5 cm: about -19 m
+}
+
 TEST_CASE("box: a sheet falling onto a kinematic box lid moving up is pushed, never passed", "[physics][box]") {
   World world;
   const SheetDesc s = test::gridSheet(test::squareGrid(0.1f, 6, {-0.05f, 0.1f, -0.05f}),
