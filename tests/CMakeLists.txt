@@ -14,7 +14,9 @@ if(NOT CREASE_BUILD_TOOLS)
   message(FATAL_ERROR "CREASE_BUILD_TESTS needs CREASE_BUILD_TOOLS (the tests run the command line)")
 endif()
 add_dependencies(crease_tests crease)
-catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+# --warn NoTests: a ctest entry whose filter matches no test case fails instead of passing
+# empty (a ';' in a test name splits it into two such entries: four tests never ran so).
+catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} EXTRA_ARGS --warn NoTests)
 
 # The embedding example, and a host project built against the installed package and against
 # the source tree (labelled `package`: they configure and build a project of their own).

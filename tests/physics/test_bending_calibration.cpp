@@ -17,7 +17,7 @@ TEST_CASE("calibration: an equilateral sheet rolled onto a cylinder stores B/2 A
   }
 }
 
-TEST_CASE("anisotropy: the equilateral grid bends alike in every direction; the regular grid does not",
+TEST_CASE("anisotropy: the equilateral grid bends alike in every direction, the regular grid does not",
           "[physics][bending]") {
   const double pi = std::acos(-1.0);
   double lo = 1e9, hi = 0, regularLo = 1e9, regularHi = 0;

@@ -38,7 +38,7 @@ double elastica(double alpha) { return 0.1 * reference::elasticaTipDrop(alpha); 
 
 }  // namespace
 
-TEST_CASE("cantilever: once converged, XPBD's sag does not depend on the iteration count; PBD's does",
+TEST_CASE("cantilever: once converged, XPBD's sag does not depend on the iteration count, while PBD's does",
           "[physics][solver]") {
   Settings s;
   const double xpbd50 = settledDrop(s);

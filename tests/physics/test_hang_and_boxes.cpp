@@ -68,7 +68,7 @@ TEST_CASE("box: a sheet dropped on a box never ends a step inside it and comes t
   CHECK(scene.world.measure(scene.sheet).maxSpeed < 1e-3);
 }
 
-TEST_CASE("box: sheets of one world rest on a box each at its own half-thickness; one without box collision falls through",
+TEST_CASE("box: sheets of one world rest on a box each at its own half-thickness, and one without box collision falls through",
           "[physics][box]") {
   // Three 10 cm sheets side by side over one box: the last box pass (and the strain cap's)
   // must give each sheet its own radius and skip the sheet that has no box collision.

@@ -248,7 +248,7 @@ TEST_CASE("embedding: removing a sheet leaves the others where they were", "[uni
   CHECK(world.measure(b).maxEdgeStrain == Approx(alone.measure(c).maxEdgeStrain).epsilon(0.1));
 }
 
-TEST_CASE("embedding: unpin gives a particle back its own mass; targets move boxes and handles",
+TEST_CASE("embedding: unpin gives a particle back its own mass, and targets move boxes and handles",
           "[unit][embedding]") {
   World world;
   SheetId id;

@@ -196,7 +196,7 @@ TEST_CASE("world: a mass scale multiplies a particle's lumped mass, and unpin gi
   CHECK(world.state().particles.inverseMass(1) > 400 * own);
 }
 
-TEST_CASE("world: a hinge beside a pinned triangle bends at half the compliance; unpinning restores it",
+TEST_CASE("world: a hinge beside a pinned triangle bends at half the compliance, and unpinning restores it",
           "[unit][world][bending]") {
   World world;
   SheetId id;
