@@ -70,8 +70,8 @@ TEST_CASE("box: a sheet dropped on a box never ends a step inside it and comes t
 
 TEST_CASE("box: sheets of one world rest on a box each at its own half-thickness, and one without box collision falls through",
           "[physics][box]") {
-  // Three 10 cm sheets side by side over one box: the last box pass (and the strain cap's)
-  // must give each sheet its own radius and skip the sheet that has no box collision.
+  // Three 10 cm sheets side by side over one box: the substep's last box pass must give each
+  // sheet its own radius and skip the sheet that has no box collision.
   World world;
   const auto sheet = [&](float x, float thickness, uint32_t systems) {
     SheetDesc s = test::gridSheet(test::squareGrid(0.1f, 11, {x, 0.05f, -0.05f}), systems);
