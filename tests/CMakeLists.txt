@@ -16,7 +16,11 @@ endif()
 add_dependencies(crease_tests crease)
 # --warn NoTests: a ctest entry whose filter matches no test case fails instead of passing
 # empty (a ';' in a test name splits it into two such entries: four tests never ran so).
-catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} EXTRA_ARGS --warn NoTests)
+catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_SPEC "~[long]" EXTRA_ARGS --warn NoTests)
+# Tests tagged [long] (converged runs: half a minute here, about 14 times that under ASan)
+# are labelled `long`, so .ci/run's sanitized pass can leave them out.
+catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_SPEC "[long]" EXTRA_ARGS --warn NoTests
+                     PROPERTIES LABELS long)
 
 # The embedding example, and a host project built against the installed package and against
 # the source tree (labelled `package`: they configure and build a project of their own).

@@ -22,6 +22,15 @@ TEST_CASE("self-collision: the seed experiment never intersects itself", "[physi
   CHECK(m.maxSelfIntersections == 0);
 }
 
+TEST_CASE("self-collision: the crumple never intersects itself", "[physics][collision][crumple][long]") {
+  // Four walls squeeze a 64 x 64 sheet to 40% of its width. At crumple.json's 16 x 48 it
+  // arches up in broad folds; 16 x 40 and 12 x 48 let one pair cross, 2 x 10 thousands.
+  const Metrics m = test::runSceneFile("crumple.json");
+  REQUIRE(m.finite);
+  CHECK(m.maxSelfIntersections == 0);
+  CHECK(m.maxBoxPenetration <= 1e-4);  // the paper's thickness: the walls hold it
+}
+
 TEST_CASE("self-collision: pinned vertices hold up the sheet that falls onto them", "[physics][collision]") {
   // One mesh: a free 3 cm square 1 cm above the apexes of three pinned upright triangles. An
   // apex, not pushed itself, must push the square's triangles; the square's own vertices stay
