@@ -154,4 +154,64 @@ inline void projectBending(T* x0, T* x1, T* x2, T* x3, const T* K, const T* w, c
   }
 }
 
+// A vector d along the bisector normal of the stencil at x0..x3 (either sign, not unit), or
+// false where a triangle has collapsed. With c0 = e0 x (x2 - x0) and c1 = (x3 - x0) x e0
+// (lengths l0, l1): l1 c0 + l0 c1, parallel to n0 + n1, while the hinge is folded less
+// than 90 degrees, else e0 x (l1 c0 - l0 c1), parallel to e0 x (n0 - n1), which stays
+// defined when the stencil is folded flat (both are parallel to bisectorFrame's m). Written
+// out in a fixed order, mirrored by the AVX2 sweep.
+template <class T>
+inline bool bisectorNormal(const T* x0, const T* x1, const T* x2, const T* x3, T d[3]) {
+  const T e[3] = {x1[0] - x0[0], x1[1] - x0[1], x1[2] - x0[2]};
+  const T u[3] = {x2[0] - x0[0], x2[1] - x0[1], x2[2] - x0[2]};
+  const T q[3] = {x3[0] - x0[0], x3[1] - x0[1], x3[2] - x0[2]};
+  const T c0[3] = {e[1] * u[2] - e[2] * u[1], e[2] * u[0] - e[0] * u[2], e[0] * u[1] - e[1] * u[0]};
+  const T c1[3] = {q[1] * e[2] - q[2] * e[1], q[2] * e[0] - q[0] * e[2], q[0] * e[1] - q[1] * e[0]};
+  const T s0 = c0[0] * c0[0] + c0[1] * c0[1] + c0[2] * c0[2];
+  const T s1 = c1[0] * c1[0] + c1[1] * c1[1] + c1[2] * c1[2];
+  if (!(s0 > T(0)) || !(s1 > T(0))) return false;
+  const T l0 = std::sqrt(s0), l1 = std::sqrt(s1);
+  if (c0[0] * c1[0] + c0[1] * c1[1] + c0[2] * c1[2] >= T(0)) {
+    for (int k = 0; k < 3; ++k) d[k] = l1 * c0[k] + l0 * c1[k];
+  } else {
+    const T g[3] = {l1 * c0[0] - l0 * c1[0], l1 * c0[1] - l0 * c1[1], l1 * c0[2] - l0 * c1[2]};
+    d[0] = e[1] * g[2] - e[2] * g[1], d[1] = e[2] * g[0] - e[0] * g[2], d[2] = e[0] * g[1] - e[1] * g[0];
+  }
+  return d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > T(0);
+}
+
+// projectBending along the bisector normal m only: C_m = m . (v(x) - r), with m taken from
+// the positions before the projection and held fixed (grad_i C_m = K_i m, so the denominator
+// is projectBending's), and lambda moved along m. This is the bending of sheets whose stretch
+// is compliant. Bergou's v is the mean-curvature normal only while the deformation is
+// isometric: an in-plane deformation that is not affine gives v an in-plane part, which
+// projectBending resists as if it were bending, a stiffness the membrane does not have. On
+// an inextensible sheet that part is the stretch solve's residual (1% of the converged
+// swing's bending energy, and it helps the solve); a compliant sheet really stretches, and
+// there it held 99% (the rubbery swing, 16 x 50: it kept the sheet at a fifth of its
+// stretch). With m = d / |d|: dx_i = w_i K_i dl d, dl = -(d . (v - r) + alpha~ d . lambda) /
+// (denominator |d|^2), so m is never normalised, and its sign does not matter.
+template <class T>
+inline void projectBendingAlongNormal(T* x0, T* x1, T* x2, T* x3, const T* K, const T* w, const T* restVector,
+                                      T alphaTilde, T* lambda) {
+  const T denom = w[0] * (K[0] * K[0]) + w[1] * (K[1] * K[1]) + w[2] * (K[2] * K[2]) + w[3] * (K[3] * K[3]) + alphaTilde;
+  T d[3];
+  if (!(denom > T(0)) || !bisectorNormal<T>(x0, x1, x2, x3, d)) return;
+  T c = 0, l = 0;
+  for (int k = 0; k < 3; ++k) {
+    c += d[k] * (K[0] * x0[k] + K[1] * x1[k] + K[2] * x2[k] + K[3] * x3[k] - restVector[k]);
+    l += d[k] * lambda[k];
+  }
+  const T dl = -(c + alphaTilde * l) / (denom * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+  const T a0 = w[0] * K[0], a1 = w[1] * K[1], a2 = w[2] * K[2], a3 = w[3] * K[3];
+  for (int k = 0; k < 3; ++k) {
+    const T step = dl * d[k];
+    if (w[0] != T(0)) x0[k] += a0 * step;
+    if (w[1] != T(0)) x1[k] += a1 * step;
+    if (w[2] != T(0)) x2[k] += a2 * step;
+    if (w[3] != T(0)) x3[k] += a3 * step;
+    lambda[k] += step;
+  }
+}
+
 }  // namespace crease

@@ -10,12 +10,17 @@ namespace crease {
 inline void solveBending(StencilStore& ss, ParticleStore& ps, size_t begin, size_t end, float invH2) {
   Vec4f* p = ps.predicted.data();
   const float zero[3] = {0.0f, 0.0f, 0.0f};
+  const bool alongNormal = !ss.alongNormal.empty();
   for (size_t s = begin; s < end; ++s) {
     const auto [i0, i1, i2, i3] = ss.particles[s];
     const float w[4] = {p[i0][3], p[i1][3], p[i2][3], p[i3][3]};
     float lambda[3] = {ss.lambdaX[s], ss.lambdaY[s], ss.lambdaZ[s]};
-    projectBending<float>(p[i0].data(), p[i1].data(), p[i2].data(), p[i3].data(), ss.K[s].data(), w, zero,
-                          ss.compliance[s] * invH2, lambda);
+    if (alongNormal && ss.alongNormal[s])
+      projectBendingAlongNormal<float>(p[i0].data(), p[i1].data(), p[i2].data(), p[i3].data(), ss.K[s].data(), w, zero,
+                                       ss.compliance[s] * invH2, lambda);
+    else
+      projectBending<float>(p[i0].data(), p[i1].data(), p[i2].data(), p[i3].data(), ss.K[s].data(), w, zero,
+                            ss.compliance[s] * invH2, lambda);
     ss.lambdaX[s] = lambda[0], ss.lambdaY[s] = lambda[1], ss.lambdaZ[s] = lambda[2];
   }
 }
@@ -24,6 +29,7 @@ inline void solveBending(StencilStore& ss, ParticleStore& ps, size_t begin, size
 // the bisector frame of the current positions, held fixed during the projection.
 inline void solveBendingWithRest(StencilStore& ss, ParticleStore& ps, size_t begin, size_t end, float invH2) {
   Vec4f* p = ps.predicted.data();
+  const bool alongNormal = !ss.alongNormal.empty();
   for (size_t s = begin; s < end; ++s) {
     const auto [i0, i1, i2, i3] = ss.particles[s];
     const Vec3f& rp = ss.restVector[s];
@@ -36,8 +42,12 @@ inline void solveBendingWithRest(StencilStore& ss, ParticleStore& ps, size_t beg
     }
     const float w[4] = {p[i0][3], p[i1][3], p[i2][3], p[i3][3]};
     float lambda[3] = {ss.lambdaX[s], ss.lambdaY[s], ss.lambdaZ[s]};
-    projectBending<float>(p[i0].data(), p[i1].data(), p[i2].data(), p[i3].data(), ss.K[s].data(), w, r,
-                          ss.compliance[s] * invH2, lambda);
+    if (alongNormal && ss.alongNormal[s])
+      projectBendingAlongNormal<float>(p[i0].data(), p[i1].data(), p[i2].data(), p[i3].data(), ss.K[s].data(), w, r,
+                                       ss.compliance[s] * invH2, lambda);
+    else
+      projectBending<float>(p[i0].data(), p[i1].data(), p[i2].data(), p[i3].data(), ss.K[s].data(), w, r,
+                            ss.compliance[s] * invH2, lambda);
     ss.lambdaX[s] = lambda[0], ss.lambdaY[s] = lambda[1], ss.lambdaZ[s] = lambda[2];
   }
 }

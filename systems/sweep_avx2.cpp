@@ -63,6 +63,57 @@ CREASE_AVX2 inline void scatter(Vec4f* p, const uint32_t* idx, const Lanes& l) {
 
 CREASE_AVX2 inline __m256 neg(__m256 v) { return _mm256_xor_ps(v, _mm256_set1_ps(-0.0f)); }
 
+CREASE_AVX2 inline __m256 dot3(const __m256* a, const __m256* b) {
+  return _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(a[0], b[0]), _mm256_mul_ps(a[1], b[1])), _mm256_mul_ps(a[2], b[2]));
+}
+
+CREASE_AVX2 inline void cross3(const __m256* a, const __m256* b, __m256* out) {
+  out[0] = _mm256_sub_ps(_mm256_mul_ps(a[1], b[2]), _mm256_mul_ps(a[2], b[1]));
+  out[1] = _mm256_sub_ps(_mm256_mul_ps(a[2], b[0]), _mm256_mul_ps(a[0], b[2]));
+  out[2] = _mm256_sub_ps(_mm256_mul_ps(a[0], b[1]), _mm256_mul_ps(a[1], b[0]));
+}
+
+// projectBendingAlongNormal (r = 0) on eight stencils, lanes of solveBendingAvx2's block.
+CREASE_AVX2 inline void projectAlongNormal8(Lanes* x, const Lanes& K, const __m256* a, __m256 at, __m256 denom,
+                                            float* const* lambdas) {
+  const __m256 zero = _mm256_setzero_ps();
+  __m256 e[3], u[3], q[3], c0[3], c1[3], g[3], fold[3], d[3];
+  for (int k = 0; k < 3; ++k) {
+    e[k] = _mm256_sub_ps(x[1].c[k], x[0].c[k]);
+    u[k] = _mm256_sub_ps(x[2].c[k], x[0].c[k]);
+    q[k] = _mm256_sub_ps(x[3].c[k], x[0].c[k]);
+  }
+  cross3(e, u, c0);
+  cross3(q, e, c1);
+  const __m256 s0 = dot3(c0, c0), s1 = dot3(c1, c1);
+  const __m256 l0 = _mm256_sqrt_ps(s0), l1 = _mm256_sqrt_ps(s1);
+  const __m256 open = _mm256_cmp_ps(dot3(c0, c1), zero, _CMP_GE_OQ);
+  for (int k = 0; k < 3; ++k) g[k] = _mm256_sub_ps(_mm256_mul_ps(l1, c0[k]), _mm256_mul_ps(l0, c1[k]));
+  cross3(e, g, fold);
+  for (int k = 0; k < 3; ++k)
+    d[k] = _mm256_blendv_ps(fold[k], _mm256_add_ps(_mm256_mul_ps(l1, c0[k]), _mm256_mul_ps(l0, c1[k])), open);
+  const __m256 dd = dot3(d, d);
+  const __m256 valid = _mm256_and_ps(
+      _mm256_and_ps(_mm256_cmp_ps(denom, zero, _CMP_GT_OQ), _mm256_cmp_ps(dd, zero, _CMP_GT_OQ)),
+      _mm256_and_ps(_mm256_cmp_ps(s0, zero, _CMP_GT_OQ), _mm256_cmp_ps(s1, zero, _CMP_GT_OQ)));
+  __m256 c = zero, l = zero, lambda[3];
+  for (int k = 0; k < 3; ++k) {
+    __m256 v = _mm256_mul_ps(K.c[0], x[0].c[k]);
+    for (int i = 1; i < 4; ++i) v = _mm256_add_ps(v, _mm256_mul_ps(K.c[i], x[i].c[k]));
+    c = _mm256_add_ps(c, _mm256_mul_ps(d[k], v));
+    lambda[k] = _mm256_loadu_ps(lambdas[k]);
+    l = _mm256_add_ps(l, _mm256_mul_ps(d[k], lambda[k]));
+  }
+  const __m256 dl = _mm256_div_ps(neg(_mm256_add_ps(c, _mm256_mul_ps(at, l))), _mm256_mul_ps(denom, dd));
+  // A lane the scalar kernel returns from keeps its values (a blend, not + 0: -0 stays -0).
+  for (int k = 0; k < 3; ++k) {
+    const __m256 step = _mm256_mul_ps(dl, d[k]);
+    for (int i = 0; i < 4; ++i)
+      x[i].c[k] = _mm256_blendv_ps(x[i].c[k], _mm256_add_ps(x[i].c[k], _mm256_mul_ps(a[i], step)), valid);
+    _mm256_storeu_ps(lambdas[k], _mm256_blendv_ps(lambda[k], _mm256_add_ps(lambda[k], step), valid));
+  }
+}
+
 }  // namespace
 
 CREASE_AVX2 void solveStretchAvx2(EdgeStore& es, ParticleStore& ps, size_t begin, size_t end, float invH2) {
@@ -104,6 +155,15 @@ CREASE_AVX2 void solveBendingAvx2(StencilStore& ss, ParticleStore& ps, size_t be
   static const uint32_t kSequence[8] = {0, 1, 2, 3, 4, 5, 6, 7};
   size_t s = begin;
   for (; s + 8 <= end; s += 8) {
+    // Stencils that bend along their normal only come eight to a block (one sheet's), or the
+    // block is solved by the scalar loop.
+    int alongNormal = 0;
+    if (!ss.alongNormal.empty())
+      for (int k = 0; k < 8; ++k) alongNormal |= ss.alongNormal[s + k] << k;
+    if (alongNormal != 0 && alongNormal != 0xFF) {
+      solveBending(ss, ps, s, s + 8, invH2);
+      continue;
+    }
     uint32_t idx[4][8];
     for (int k = 0; k < 8; ++k)
       for (int v = 0; v < 4; ++v) idx[v][k] = ss.particles[s + k][v];
@@ -118,6 +178,11 @@ CREASE_AVX2 void solveBendingAvx2(StencilStore& ss, ParticleStore& ps, size_t be
     __m256 a[4];
     for (int v = 0; v < 4; ++v) a[v] = _mm256_mul_ps(x[v].c[3], K.c[v]);
     float* lambdas[3] = {&ss.lambdaX[s], &ss.lambdaY[s], &ss.lambdaZ[s]};
+    if (alongNormal) {
+      projectAlongNormal8(x, K, a, at, denom, lambdas);
+      for (int v = 0; v < 4; ++v) scatter(p, idx[v], x[v]);
+      continue;
+    }
     for (int c = 0; c < 3; ++c) {
       __m256 val = _mm256_mul_ps(K.c[0], x[0].c[c]);
       // (The scalar kernel subtracts r = 0 here: x - 0 is x bit for bit, so nothing to mirror.)

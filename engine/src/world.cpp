@@ -735,9 +735,15 @@ Status World::setHandleTarget(HandleId id, Vec3 offset, float seconds) {
 static void setBendingCompliance(WorldState& w) {
   StencilStore& ss = w.stencils;
   const auto& pinned = w.pinned;
+  release(ss.alongNormal);
   for (size_t s = 0; s < ss.size(); ++s) {
     const auto& q = ss.particles[s];
     const SheetRecord& sheet = w.sheets[ss.hasRestState() ? ss.sheet[s] : sheetOfParticle(w, q[0])];
+    // A compliant sheet's in-plane stiffness is its stretch's alone (projectBendingAlongNormal).
+    if ((sheet.systems & kSystemStretch) && sheet.material.stretchCompliance > 0) {
+      ss.alongNormal.resize(ss.size());
+      ss.alongNormal[s] = 1;
+    }
     const auto rest = [&](uint32_t i) { return w.particles.rest[i].cast<double>().eval(); };
     const double areaSum = stencilAreaSum<double>(rest(q[0]), rest(q[1]), rest(q[2]), rest(q[3]));
     float base = float(areaSum / double(sheet.material.bendingStiffness));
@@ -762,6 +768,7 @@ void bake(WorldState& w) {
   }
   if (const std::vector<uint32_t> order = canonicalOrder(ss.particles); !order.empty()) {
     permute(order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
+    if (!ss.alongNormal.empty()) permute(order, ss.alongNormal);
     if (ss.hasRestState())
       permute(order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
               ss.baseCompliance, ss.sheet, ss.restCurvature);
@@ -795,6 +802,7 @@ void bake(WorldState& w) {
     if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);
     w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written, {}, bandSize, bandCount, &order);
     permute(order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
+    if (!ss.alongNormal.empty()) permute(order, ss.alongNormal);
     if (ss.hasRestState())
       permute(order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
               ss.baseCompliance, ss.sheet, ss.restCurvature);

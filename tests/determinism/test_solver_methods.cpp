@@ -2,6 +2,7 @@
 // every method settles to the same shape; colouring does not buy speed with accuracy.
 #include <catch2/catch.hpp>
 
+#include "engine/src/world_state.hpp"
 #include "systems/simd.hpp"
 #include "test_support.hpp"
 
@@ -38,6 +39,44 @@ TEST_CASE("solver: the AVX2 sweeps give the scalar sweeps' bits", "[determinism]
     const Metrics scalar = test::runSceneFile(scene, {"duration=0.5", "solver.vectorize=false"});
     CHECK(simd.stateHash == scalar.stateHash);
   }
+  // A compliant sheet's stencils bend along their normals only (projectBendingAlongNormal).
+  const std::vector<std::string> rubbery = {"duration=0.5", "sheet.material.stretch_compliance=1"};
+  auto rubberyWith = [&](const char* v) {
+    auto o = rubbery;
+    o.push_back(v);
+    return o;
+  };
+  CHECK(test::runSceneFile("stress/swing.json", rubberyWith("solver.vectorize=true")).stateHash ==
+        test::runSceneFile("stress/swing.json", rubberyWith("solver.vectorize=false")).stateHash);
+  // A compliant and an inextensible sheet in one world: the blocks of eight that straddle
+  // them mix the two kinds of bending and run the scalar loop.
+  auto twoSheets = [](bool vectorize, bool* mixed) {
+    World world;
+    SolverSettings solver;
+    solver.substeps = 2, solver.iterations = 10, solver.vectorize = vectorize;
+    REQUIRE(world.setSolver(solver).ok());
+    for (const float x : {0.0f, 0.3f}) {
+      SheetDesc s = test::gridSheet(test::squareGrid(0.2f, 13, {x, 0.5f, 0.0f}));
+      s.material.stretchCompliance = x == 0.0f ? 1.0f : 0.0f;
+      SheetId id;
+      REQUIRE(world.addSheet(s, &id).ok());
+      const uint32_t corners[2] = {156, 168};  // the z-max row's ends
+      REQUIRE(world.pin(id, corners).ok());
+    }
+    for (int k = 0; k < 30; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
+    const WorldState& w = world.state();
+    const SweepRanges& r = w.bendSweep;
+    *mixed = false;
+    for (int c = 0; c < r.colours; ++c)  // a change of kind inside a whole block of eight
+      for (uint32_t i = r.start[c] + 1; i < r.start[c + 1]; ++i) {
+        const uint32_t block = r.start[c] + (i - r.start[c]) / 8 * 8;
+        *mixed |= w.stencils.alongNormal[i] != w.stencils.alongNormal[i - 1] && i != block && block + 8 <= r.start[c + 1];
+      }
+    return world.stateHash();
+  };
+  bool mixed = false, unused = false;
+  CHECK(twoSheets(true, &mixed) == twoSheets(false, &unused));
+  CHECK(mixed);
   const std::vector<std::string> big = {"duration=0.2", "sheet.grid.resolution=[96,96]"};
   auto with = [&](const char* v) {
     auto o = big;

@@ -138,3 +138,64 @@ TEST_CASE("bending: the sliver guard caps a stencil's cotangent weights and keep
   CHECK(g.K[0] == Approx(1.0));
   CHECK(g.K[1] == Approx(1.0));
 }
+
+TEST_CASE("bending: along its normal, an isometric fold gets the full projection and an in-plane distortion none",
+          "[unit][bending]") {
+  // The bending of compliant sheets (projectBendingAlongNormal): Bergou's v lies along the
+  // bisector normal while the stencil bends isometrically, so both projections agree; moving
+  // a wing within the plane gives v an in-plane part, which only the full projection resists.
+  const Stencil rest = flatStencil();
+  const BendingRest<double> r = bendingRest<double>(rest.x[0], rest.x[1], rest.x[2], rest.x[3]);
+  const double w[4] = {1.0, 2.0, 0.5, 1.5}, zero[3] = {0, 0, 0};
+  for (double deg : {10.0, 45.0, 89.0, 91.0, 150.0, 179.0}) {  // both of bisectorNormal's branches
+    INFO("theta = " << deg << " deg");
+    const Stencil start = folded(rest, deg * std::numbers::pi / 180.0);
+    Vec3d m = Vec3d::Zero();
+    REQUIRE(bisectorNormal<double>(start.x[0].data(), start.x[1].data(), start.x[2].data(), start.x[3].data(), m.data()));
+    m.normalize();
+    CHECK(std::abs(m.dot((start.x[1] - start.x[0]).normalized())) < 1e-12);  // across the hinge
+    // A multiplier along m, as the projection along the normal leaves it.
+    const Vec3d lambda0 = 0.01 * m;
+    Stencil full = start, normal = start;
+    double lambdaFull[3] = {lambda0.x(), lambda0.y(), lambda0.z()}, lambdaNormal[3] = {lambda0.x(), lambda0.y(), lambda0.z()};
+    projectBending<double>(full.x[0].data(), full.x[1].data(), full.x[2].data(), full.x[3].data(), r.K.data(), w, zero,
+                           0.3, lambdaFull);
+    projectBendingAlongNormal<double>(normal.x[0].data(), normal.x[1].data(), normal.x[2].data(), normal.x[3].data(),
+                                      r.K.data(), w, zero, 0.3, lambdaNormal);
+    for (int i = 0; i < 4; ++i) CHECK((normal.x[i] - full.x[i]).norm() < 1e-12);
+    for (int c = 0; c < 3; ++c) CHECK(lambdaNormal[c] == Approx(lambdaFull[c]).margin(1e-12));
+    CHECK((normal.x[3] - start.x[3]).norm() > 1e-3);  // it did move
+  }
+  Stencil distorted = flatStencil();
+  distorted.x[2] += Vec3d(0.1, 0, -0.05);
+  Stencil full = distorted, normal = distorted;
+  double lambdaFull[3] = {0, 0, 0}, lambdaNormal[3] = {0, 0, 0};
+  projectBending<double>(full.x[0].data(), full.x[1].data(), full.x[2].data(), full.x[3].data(), r.K.data(), w, zero,
+                         0.0, lambdaFull);
+  projectBendingAlongNormal<double>(normal.x[0].data(), normal.x[1].data(), normal.x[2].data(), normal.x[3].data(),
+                                    r.K.data(), w, zero, 0.0, lambdaNormal);
+  CHECK((full.x[2] - distorted.x[2]).norm() > 1e-3);
+  for (int i = 0; i < 4; ++i) CHECK(normal.x[i] == distorted.x[i]);
+  for (double l : lambdaNormal) CHECK(l == 0.0);
+  // A bent and distorted stencil: one projection with alpha~ = 0 removes v's normal part
+  // (the normal of the positions it started from), and leaves its in-plane part.
+  Stencil both = folded(distorted, 0.6);
+  Vec3d m = Vec3d::Zero();
+  REQUIRE(bisectorNormal<double>(both.x[0].data(), both.x[1].data(), both.x[2].data(), both.x[3].data(), m.data()));
+  m.normalize();
+  const Vec3d before = bendingVector<double>(r.K, both.x[0], both.x[1], both.x[2], both.x[3]);
+  double lambda[3] = {0, 0, 0};
+  projectBendingAlongNormal<double>(both.x[0].data(), both.x[1].data(), both.x[2].data(), both.x[3].data(), r.K.data(),
+                                    w, zero, 0.0, lambda);
+  const Vec3d after = bendingVector<double>(r.K, both.x[0], both.x[1], both.x[2], both.x[3]);
+  CHECK(std::abs(before.dot(m)) > 0.1);
+  CHECK(std::abs(after.dot(m)) < 1e-12);
+  CHECK((after - after.dot(m) * m - (before - before.dot(m) * m)).norm() < 1e-12);
+  // A collapsed wing has no normal: nothing moves, nothing becomes non-finite.
+  Stencil collapsed = flatStencil();
+  collapsed.x[2] = 0.5 * (collapsed.x[0] + collapsed.x[1]);
+  const Stencil untouched = collapsed;
+  projectBendingAlongNormal<double>(collapsed.x[0].data(), collapsed.x[1].data(), collapsed.x[2].data(),
+                                    collapsed.x[3].data(), r.K.data(), w, zero, 0.0, lambda);
+  for (int i = 0; i < 4; ++i) CHECK(collapsed.x[i] == untouched.x[i]);
+}
