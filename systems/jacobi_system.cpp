@@ -1,6 +1,6 @@
 #include "systems/jacobi_system.hpp"
 
-#include "systems/bending_kernel.hpp"
+#include "systems/bending_system.hpp"
 #include "systems/distance_kernel.hpp"
 
 namespace crease {
@@ -29,12 +29,7 @@ void jacobiBendCorrections(StencilStore& ss, const ParticleStore& ps, size_t beg
     float w[4];
     for (int v = 0; v < 4; ++v) x[v] = ps.p(idx[v]), w[v] = ps.inverseMass(idx[v]);
     float lambda[3] = {ss.lambdaX[s], ss.lambdaY[s], ss.lambdaZ[s]};
-    if (!ss.alongNormal.empty() && ss.alongNormal[s])
-      projectBendingAlongNormal<float>(x[0].data(), x[1].data(), x[2].data(), x[3].data(), ss.K[s].data(), w, zero,
-                                       ss.compliance[s] * invH2, lambda);
-    else
-      projectBending<float>(x[0].data(), x[1].data(), x[2].data(), x[3].data(), ss.K[s].data(), w, zero,
-                            ss.compliance[s] * invH2, lambda);
+    projectStencil(ss, s, x[0].data(), x[1].data(), x[2].data(), x[3].data(), w, zero, ss.compliance[s] * invH2, lambda);
     ss.lambdaX[s] = lambda[0], ss.lambdaY[s] = lambda[1], ss.lambdaZ[s] = lambda[2];
     for (int v = 0; v < 4; ++v) delta[4 * s + v] = x[v] - ps.p(idx[v]);
   }
