@@ -188,8 +188,8 @@ inline bool bisectorNormal(const T* x0, const T* x1, const T* x2, const T* x3, T
 // projectBending resists as if it were bending, a stiffness the membrane does not have. On
 // an inextensible sheet that part is the stretch solve's residual (1% of the converged
 // swing's bending energy, and it helps the solve); a compliant sheet really stretches, and
-// there it held 99% (the rubbery swing, 16 x 50: it kept the sheet at a fifth of its
-// stretch). With m = d / |d|: dx_i = w_i K_i dl d, dl = -(d . (v - r) + alpha~ d . lambda) /
+// there it held 99% (the rubbery swing, 16 x 50: it held a corner at 0.88 strained, where
+// without bending the sheet ends 5.4). With m = d / |d|: dx_i = w_i K_i dl d, dl = -(d . (v - r) + alpha~ d . lambda) /
 // (denominator |d|^2), so m is never normalised, and its sign does not matter.
 template <class T>
 inline void projectBendingAlongNormal(T* x0, T* x1, T* x2, T* x3, const T* K, const T* w, const T* restVector,

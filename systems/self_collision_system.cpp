@@ -41,6 +41,29 @@ std::array<float, 3> closestPointOnTriangle(const Vec3f& p, const Vec3f& a, cons
 // A closest point strictly inside the face, not on an edge or a corner.
 bool insideFace(const std::array<float, 3>& q) { return q[0] > 0.0f && q[1] > 0.0f && q[2] > 0.0f; }
 
+// Parameters s, t of the closest points a0 + s (a1 - a0) and b0 + t (b1 - b0) of two segments
+// (Ericson, "Real-Time Collision Detection", 5.1.9), each in [0, 1]; false for a segment of
+// no length.
+bool closestPointsOfSegments(const Vec3f& a0, const Vec3f& a1, const Vec3f& b0, const Vec3f& b1, float& s, float& t) {
+  const Vec3f d1 = a1 - a0, d2 = b1 - b0, r = a0 - b0;
+  const float a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  if (!(a > 0.0f) || !(e > 0.0f)) return false;
+  const float c = d1.dot(r), b = d1.dot(d2), denom = a * e - b * b;
+  s = denom > 0.0f ? std::clamp((b * f - c * e) / denom, 0.0f, 1.0f) : 0.0f;
+  t = (b * s + f) / e;
+  if (t < 0.0f) {
+    t = 0.0f, s = std::clamp(-c / a, 0.0f, 1.0f);
+  } else if (t > 1.0f) {
+    t = 1.0f, s = std::clamp((b - c) / a, 0.0f, 1.0f);
+  }
+  return true;
+}
+
+// Edges closer than this to parallel (sin^2 of their angle) get no edge-edge contact: their
+// cross product, the contact's normal, is noise, and the vertex-triangle pairs of two
+// stacked layers already hold them.
+constexpr float kMinEdgeSin2 = 1e-3f;
+
 // A spatial hash (Teschner et al. 2003) of primitives' boxes in a power-of-two table,
 // bucketed by a counting sort; a bucket shared by two cells only adds candidates.
 class SweptHash {
@@ -124,7 +147,7 @@ SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>
 }
 
 void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction, float h,
-                      std::vector<SelfContact>& contacts) {
+                      bool edgeEdge, std::vector<SelfContact>& contacts) {
   if (mesh.triangles.empty()) return;
   auto moved = [&](uint32_t i) { return (Vec3f(ps.p(i)) - ps.position[i]).norm(); };
   auto sweptBox = [&](auto const& ids, Vec3f& lo, Vec3f& hi, float grow) {
@@ -136,19 +159,19 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
     lo.array() -= grow, hi.array() += grow;
   };
   std::vector<uint32_t> candidates;
+  std::vector<Vec3f> lo(mesh.triangles.size()), hi(mesh.triangles.size());
+  for (size_t f = 0; f < lo.size(); ++f) sweptBox(mesh.triangles[f], lo[f], hi[f], thickness);
+  // Cells of twice the mean edge, or of the mean swept box when the sheet moves farther than
+  // that in a substep (a huge time step): a box then still spans a few cells, not thousands.
+  double edgeSum = 0, boxSum = 0;
+  for (const auto& e : mesh.edges) edgeSum += double((ps.position[e[0]] - ps.position[e[1]]).norm());
+  for (size_t f = 0; f < lo.size(); ++f) boxSum += double((hi[f] - lo[f]).maxCoeff());
+  const float cell = std::max({2.0f * float(edgeSum / double(mesh.edges.size())), 2.0f * thickness,
+                               float(boxSum / double(lo.size()))});
+  if (!std::isfinite(cell) || !(cell > 0.0f)) return;
 
   // Vertex-triangle pairs.
   {
-    std::vector<Vec3f> lo(mesh.triangles.size()), hi(mesh.triangles.size());
-    for (size_t f = 0; f < lo.size(); ++f) sweptBox(mesh.triangles[f], lo[f], hi[f], thickness);
-    // Cells of twice the mean edge, or of the mean swept box when the sheet moves farther than
-    // that in a substep (a huge time step): a box then still spans a few cells, not thousands.
-    double edgeSum = 0, boxSum = 0;
-    for (const auto& e : mesh.edges) edgeSum += double((ps.position[e[0]] - ps.position[e[1]]).norm());
-    for (size_t f = 0; f < lo.size(); ++f) boxSum += double((hi[f] - lo[f]).maxCoeff());
-    const float cell = std::max({2.0f * float(edgeSum / double(mesh.edges.size())), 2.0f * thickness,
-                                 float(boxSum / double(lo.size()))});
-    if (!std::isfinite(cell) || !(cell > 0.0f)) return;
     const SweptHash hash(std::move(lo), std::move(hi), cell);
     for (uint32_t v = mesh.begin; v < mesh.end; ++v) {
       Vec3f vlo, vhi;
@@ -190,17 +213,61 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
       }
     }
   }
+  if (!edgeEdge) return;
+
+  // Edge-edge pairs: two edges whose closest points at the substep's start lie inside both
+  // (at an end, the vertex-triangle pairs hold them), kept t_c apart along the normal of both,
+  // on the side they start on. The same skips as above: neighbouring vertices, all pinned.
+  std::vector<Vec3f> elo(mesh.edges.size()), ehi(mesh.edges.size());
+  for (size_t e = 0; e < elo.size(); ++e) sweptBox(mesh.edges[e], elo[e], ehi[e], thickness);
+  const SweptHash hash(std::move(elo), std::move(ehi), cell);
+  for (uint32_t e = 0; e < mesh.edges.size(); ++e) {
+    const auto [a0, a1] = mesh.edges[e];
+    Vec3f qlo, qhi;
+    sweptBox(mesh.edges[e], qlo, qhi, 0.0f);
+    hash.query(qlo, qhi, candidates);
+    for (uint32_t f : candidates) {
+      if (f <= e) continue;  // each pair once: boxes overlap both ways
+      const auto [b0, b1] = mesh.edges[f];
+      if (a0 == b0 || a0 == b1 || a1 == b0 || a1 == b1) continue;
+      if (mesh.adjacent(a0, b0) || mesh.adjacent(a0, b1) || mesh.adjacent(a1, b0) || mesh.adjacent(a1, b1)) continue;
+      if (ps.inverseMass(a0) == 0.0f && ps.inverseMass(a1) == 0.0f && ps.inverseMass(b0) == 0.0f &&
+          ps.inverseMass(b1) == 0.0f)
+        continue;
+      const Vec3f xa0 = ps.position[a0], xa1 = ps.position[a1], xb0 = ps.position[b0], xb1 = ps.position[b1];
+      float sa = 0, tb = 0;
+      if (!closestPointsOfSegments(xa0, xa1, xb0, xb1, sa, tb)) continue;
+      if (!(sa > 0.0f && sa < 1.0f && tb > 0.0f && tb < 1.0f)) continue;
+      const Vec3f da = xa1 - xa0, db = xb1 - xb0, across = da.cross(db);
+      if (!(across.squaredNorm() > kMinEdgeSin2 * da.squaredNorm() * db.squaredNorm())) continue;
+      const Vec3f gap = (xa0 + sa * da) - (xb0 + tb * db);
+      const float reach = thickness + std::max(moved(a0), moved(a1)) + std::max(moved(b0), moved(b1));
+      if (!(gap.norm() <= reach)) continue;
+      Vec3f n = across.normalized();
+      float height = n.dot(gap);
+      if (height == 0.0f) {  // crossing at the start: the side they come from, as above
+        const auto motion = [&](uint32_t i) { return Vec3f(Vec3f(ps.p(i)) - ps.position[i]); };
+        const Vec3f relative = (1 - sa) * motion(a0) + sa * motion(a1) - (1 - tb) * motion(b0) - tb * motion(b1);
+        if (n.dot(relative) > 0.0f) n = -n;
+      } else if (height < 0.0f) {
+        n = -n, height = -height;
+      }
+      contacts.push_back({{a0, a1, b0, b1}, n, std::min(thickness, height + kMaxSeparationSpeed * h), friction, false, true});
+    }
+  }
 }
 
-bool solveSelfContact(ParticleStore& ps, SelfContact& c) {
-  // Moves the contact's particles so their weighted sum (the vertex relative to its point on
-  // the triangle) changes by `relative`.
-  auto shift = [&](const std::array<float, 4>& weights, float denom, const Vec3f& relative) {
-    for (int k = 0; k < 4; ++k) {
-      const float w = ps.inverseMass(c.particles[k]);
-      if (w != 0.0f) ps.p(c.particles[k]) += (w * weights[k] / denom) * relative;
-    }
-  };
+namespace {
+
+// A contact's constraint now: its weights on the four particles (summing to zero), the
+// direction it pushes, and its violation (negative: too close); false where it does not act.
+struct ContactGeometry {
+  std::array<float, 4> weights;
+  Vec3f normal;
+  float violation;
+};
+
+bool vertexTriangleGeometry(const ParticleStore& ps, const SelfContact& c, ContactGeometry& g) {
   const Vec3f v = ps.p(c.particles[0]), a = ps.p(c.particles[1]), b = ps.p(c.particles[2]), t = ps.p(c.particles[3]);
   // A triangle flattened by the solve has no closest point to speak of (its barycentrics
   // blow up); the next substep takes it up again.
@@ -209,20 +276,51 @@ bool solveSelfContact(ParticleStore& ps, SelfContact& c) {
   // along the start's face normal: a normal taken now would be tilted by the contacts just
   // solved, and push sideways.
   const std::array<float, 3> q = closestPointOnTriangle(v, a, b, t);
-  const std::array<float, 4> weights = {1.0f, -q[0], -q[1], -q[2]};
+  g.weights = {1.0f, -q[0], -q[1], -q[2]};
   const Vec3f gap = v - (q[0] * a + q[1] * b + q[2] * t);
   const float height = c.faceNormal.dot(gap), distance = gap.norm();
   const bool onItsSide = height > 0.0f && distance > 0.0f;
   const bool overFace = insideFace(q) || (c.startsOverFace && !onItsSide);
   if (!overFace && !onItsSide) return false;
-  const Vec3f normal = overFace ? c.faceNormal : Vec3f(gap / distance);
+  g.normal = overFace ? c.faceNormal : Vec3f(gap / distance);
+  g.violation = (overFace ? height : distance) - c.thickness;
+  return true;
+}
+
+// Two edges: their closest points anew, pushed apart along the start's normal while both
+// lie inside their edges (past an end, the vertex-triangle pairs take over).
+bool edgeEdgeGeometry(const ParticleStore& ps, const SelfContact& c, ContactGeometry& g) {
+  const Vec3f a0 = ps.p(c.particles[0]), a1 = ps.p(c.particles[1]), b0 = ps.p(c.particles[2]), b1 = ps.p(c.particles[3]);
+  float s = 0, t = 0;
+  if (!closestPointsOfSegments(a0, a1, b0, b1, s, t) || !(s > 0.0f && s < 1.0f && t > 0.0f && t < 1.0f)) return false;
+  g.weights = {1.0f - s, s, t - 1.0f, -t};
+  g.normal = c.faceNormal;
+  g.violation = c.faceNormal.dot((a0 + s * (a1 - a0)) - (b0 + t * (b1 - b0))) - c.thickness;
+  return true;
+}
+
+}  // namespace
+
+bool solveSelfContact(ParticleStore& ps, SelfContact& c) {
+  ContactGeometry g;
+  if (!(c.edgeEdge ? edgeEdgeGeometry(ps, c, g) : vertexTriangleGeometry(ps, c, g))) return false;
+  const std::array<float, 4>& weights = g.weights;
+  const Vec3f& normal = g.normal;
+  // Moves the contact's particles so their weighted sum (the vertex relative to its point on
+  // the triangle) changes by `relative`.
+  auto shift = [&](float denom, const Vec3f& relative) {
+    for (int k = 0; k < 4; ++k) {
+      const float w = ps.inverseMass(c.particles[k]);
+      if (w != 0.0f) ps.p(c.particles[k]) += (w * weights[k] / denom) * relative;
+    }
+  };
   float denom = 0.0f;
   for (int k = 0; k < 4; ++k) denom += weights[k] * weights[k] * ps.inverseMass(c.particles[k]);
   if (!(denom > 0.0f)) return false;
-  const float violation = (overFace ? height : distance) - c.thickness;
+  const float violation = g.violation;
   bool moved = false;
   if (violation < 0.0f) {
-    shift(weights, denom, -violation * normal);
+    shift(denom, -violation * normal);
     c.normalShift -= violation;
     moved = true;
   }
@@ -236,7 +334,7 @@ bool solveSelfContact(ParticleStore& ps, SelfContact& c) {
   const float length = free.norm();
   const float limit = c.friction * c.normalShift;
   const Vec3f total = length <= limit ? Vec3f(-free) : Vec3f(-free * (limit / length));
-  shift(weights, denom, total - c.frictionShift);
+  shift(denom, total - c.frictionShift);
   c.frictionShift = total;
   return true;
 }

@@ -9,10 +9,12 @@
 // |v - q| >= t_c from the nearest edge, pushed along v - q, while on its own side of the
 // plane; past it, the neighbouring triangle's face pushes it back, or this face's normal if
 // the vertex started over this face. (A pair that starts closer than t_c keeps a smaller gap
-// for a while: kMaxSeparationSpeed.) The form also fits edge-edge pairs, weights
-// (1 - s, s, t - 1, -t); they were built and measured, with the contacts of an earlier
-// session: on the seed at 11 x 11 and 41 x 41 they removed no intersection and cost 5x the
-// step, so they are not in.
+// for a while: kMaxSeparationSpeed.) With kSystemSelfCollisionEdges, two edges whose closest
+// points lie inside both become the same kind of inequality, weights (1 - s, s, t - 1, -t) on
+// (a0, a1, b0, b1): kept t_c apart along the normal of both edges at the substep's start, on
+// the side they started on, while the closest points stay inside the edges. They hold edges
+// that cross where no vertex is near a face, but cost a second hash every substep and fight
+// the seed's folded corner (README "Self-collision"), so a sheet asks for them.
 // The weights sum to zero, so between free particles linear momentum is conserved (a pinned
 // or driven one takes what it is given). Projected as a hard XPBD constraint in the
 // Gauss-Seidel sweep, serially in a fixed order (colouring the contacts every substep was
@@ -37,6 +39,7 @@ struct SelfContact {
   float thickness;                    // the gap it keeps, m: t_c, or less while a close pair separates
   float friction;                     // Coulomb coefficient between the layers
   bool startsOverFace;                // its closest point was inside the face at the substep's start
+  bool edgeEdge = false;              // two edges (a0, a1, b0, b1), not a vertex and a triangle
   float normalShift = 0;              // relative normal correction so far this substep, m
   Vec3f frictionShift = Vec3f::Zero();  // relative tangential correction by friction so far, m
 };
@@ -55,9 +58,10 @@ SelfCollisionMesh buildSelfCollisionMesh(std::span<const std::array<uint32_t, 3>
 // Layers that start a substep closer than t_c separate at no more than this (m/s).
 inline constexpr float kMaxSeparationSpeed = 0.2f;
 
-// Appends the vertex-triangle contacts of one sheet for a substep of h seconds.
+// Appends the vertex-triangle contacts of one sheet for a substep of h seconds, and with
+// edgeEdge its edge-edge contacts after them.
 void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, float thickness, float friction, float h,
-                      std::vector<SelfContact>& contacts);
+                      bool edgeEdge, std::vector<SelfContact>& contacts);
 
 // One Gauss-Seidel pass: push the vertex out of the triangle's slab, then Coulomb friction
 // on their relative motion over the substep, kept as a total as solveBoxContacts does.

@@ -190,7 +190,9 @@ uint32_t systemFlag(const Field& f) {
   if (s == "plasticity") return kSystemPlasticity;
   if (s == "damage") return kSystemDamage;
   if (s == "self_collision") return kSystemSelfCollision;
-  f.fail("unknown system '" + s + "' (known: stretch, bend, plasticity, damage, box_collision, self_collision)");
+  if (s == "self_collision_edges") return kSystemSelfCollisionEdges;
+  f.fail("unknown system '" + s +
+         "' (known: stretch, bend, plasticity, damage, box_collision, self_collision, self_collision_edges)");
 }
 
 std::vector<Keyframe> parseKeys(const Field& f) {
@@ -338,6 +340,8 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
       scene.sheet.systems |= flag;
       scene.systems.push_back(list.at(k).string());
     }
+    if ((scene.sheet.systems & kSystemSelfCollisionEdges) && !(scene.sheet.systems & kSystemSelfCollision))
+      list.fail("self_collision_edges needs self_collision");
   }
 
   if (root.has("mass_scale")) {  // selected particles' lumped masses times a factor (factors multiply)

@@ -212,7 +212,12 @@ std::string randomSceneJson(uint64_t seed, int substepFactor, bool strainCap) {
   if (r.chance(0.9)) systems.push_back("bend");
   if (r.chance(0.3)) systems.push_back("plasticity");
   if (r.chance(0.3)) systems.push_back("damage");
-  if (r.chance(0.3)) systems.push_back("self_collision");
+  if (r.chance(0.3)) {
+    systems.push_back("self_collision");
+    // Half of them with edge-edge pairs too: chosen by the seed's parity, not by a draw, so
+    // every other scene keeps the draws it had.
+    if (seed % 2 == 1) systems.push_back("self_collision_edges");
+  }
   const int boxes = r.integer(0, 3);
   if (boxes > 0) systems.push_back("box_collision");
   sheet["systems"] = systems;

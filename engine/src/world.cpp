@@ -354,8 +354,10 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   WorldState& w = *state_;
   if (Status s = checkMaterial(desc.material); !s.ok()) return s;
   if (desc.systems & ~uint32_t(kSystemStretch | kSystemBend | kSystemBoxCollision | kSystemPlasticity | kSystemDamage |
-                               kSystemSelfCollision))
+                               kSystemSelfCollision | kSystemSelfCollisionEdges))
     return invalid("unknown system flag");
+  if ((desc.systems & kSystemSelfCollisionEdges) && !(desc.systems & kSystemSelfCollision))
+    return invalid("self_collision_edges needs self_collision");
   if (desc.positions.size() > w.maxParticles - std::min(w.maxParticles, w.particles.size()))
     return invalid("the sheet's " + std::to_string(desc.positions.size()) + " particles exceed the particle limit of " +
                    std::to_string(w.maxParticles));
@@ -1307,7 +1309,8 @@ static void substep(WorldState& w, float h) {
   w.selfContacts.clear();
   for (const SheetRecord& s : w.sheets)
     if (s.systems & kSystemSelfCollision) {
-      findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, s.material.friction, h, w.selfContacts);
+      findSelfContacts(ps, s.selfCollision, s.material.collisionThickness, s.material.friction, h,
+                       s.systems & kSystemSelfCollisionEdges, w.selfContacts);
       ++prof.selfCollisionPasses;
     }
   prof.selfContacts = w.selfContacts.size();

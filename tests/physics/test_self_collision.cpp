@@ -64,6 +64,55 @@ TEST_CASE("self-collision: pinned vertices hold up the sheet that falls onto the
   CHECK(highest > 0.01f);  // resting on the apexes (it slides off them later: a floppy sheet drapes)
 }
 
+TEST_CASE("self-collision: edge-edge contacts hold a strip that falls across two others, which vertex-triangle pairs miss",
+          "[physics][collision]") {
+  // One mesh of 10 cm x 4 mm strips: two along x, 6 cm apart and pinned, and one along z,
+  // 1 cm above them and free. No vertex comes near another strip's faces: only long edges
+  // meet, so only self_collision_edges can hold the upper strip on the two below.
+  auto drop = [](uint32_t systems) {
+    SheetDesc s;
+    for (const float z : {-0.03f, 0.03f}) {
+      const uint32_t a = uint32_t(s.positions.size());
+      s.positions.insert(s.positions.end(), {{-0.05f, 0, z - 0.002f}, {0.05f, 0, z - 0.002f}, {0.05f, 0, z + 0.002f},
+                                             {-0.05f, 0, z + 0.002f}});
+      s.triangles.insert(s.triangles.end(), {{a, a + 1, a + 2}, {a, a + 2, a + 3}});
+    }
+    s.positions.insert(s.positions.end(), {{-0.002f, 0.01f, -0.05f}, {0.002f, 0.01f, -0.05f}, {0.002f, 0.01f, 0.05f},
+                                           {-0.002f, 0.01f, 0.05f}});
+    s.triangles.insert(s.triangles.end(), {{8, 9, 10}, {8, 10, 11}});
+    s.systems = systems;
+    s.material.collisionThickness = 0.001f;
+    World world;
+    SheetId id;
+    REQUIRE(world.addSheet(s, &id).ok());
+    const uint32_t lower[8] = {0, 1, 2, 3, 4, 5, 6, 7};
+    REQUIRE(world.pin(id, lower).ok());
+    int64_t crossings = 0;
+    for (int k = 0; k < 30; ++k) {  // 0.5 s: falling freely, the upper strip would end 1.2 m down
+      REQUIRE(world.step(1.0f / 60.0f).ok());
+      crossings = std::max(crossings, world.selfIntersections(id));
+    }
+    std::vector<Vec3> x(world.particleCount(id));
+    world.copyPositions(id, x);
+    float lowest = 1;
+    for (uint32_t i = 8; i < 12; ++i) lowest = std::min(lowest, x[i].y);
+    return std::make_pair(crossings, lowest);
+  };
+  const uint32_t vertexTriangle = kSystemStretch | kSystemBend | kSystemSelfCollision;
+  const auto [crossings, restsAt] = drop(vertexTriangle | kSystemSelfCollisionEdges);
+  const auto [unused, fallsTo] = drop(vertexTriangle);
+  CHECK(crossings == 0);
+  CHECK(restsAt > 0.0f);  // on the lower strips, about t_c above them
+  CHECK(restsAt < 0.002f);
+  CHECK(fallsTo < -0.5f);  // through them
+  (void)unused;
+  // The edges need the pairs they add to: refused alone.
+  SheetDesc bad = test::gridSheet(test::squareGrid(0.1f, 3), kSystemStretch | kSystemSelfCollisionEdges);
+  World world;
+  SheetId id;
+  CHECK_FALSE(world.addSheet(bad, &id).ok());
+}
+
 TEST_CASE("self-collision: off costs nothing (no pass runs), on runs once a substep", "[physics][collision]") {
   auto passes = [](const char* name, std::vector<std::string> overrides) {
     overrides.push_back("duration=0.2");

@@ -86,6 +86,8 @@ TEST_CASE("bad input: pins, boxes, methods and systems", "[unit][input]") {
   CHECK_THAT(errorOf(kGood, {}, {"boxes=[{\"min\": [0,1,0], \"max\": [1,0,1]}]"}), Contains("boxes[0]: min exceeds max"));
   CHECK_THAT(errorOf(kGood, {}, {"solver.method=gauss"}), Contains("solver.method: unknown method 'gauss'"));
   CHECK_THAT(errorOf(kGood, {}, {"sheet.systems=[\"stretch\",\"glue\"]"}), Contains("sheet.systems[1]: unknown system 'glue'"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.systems=[\"stretch\",\"self_collision_edges\"]"}),
+             Contains("sheet.systems: self_collision_edges needs self_collision"));
   CHECK_THAT(errorOf(kGood, {}, {"handles=[{\"corner\": \"top-left\", \"keys\": [{\"t\": 1, \"offset\": [0,0,0]}, {\"t\": 0, \"offset\": [0,0,0]}]}]"}),
              Contains("handles[0].keys[1].t: keys must be in time order"));
   CHECK_THAT(errorOf(kGood, {}, {"probe.fold_line=[[5,0],[5,1]]"}), Contains("probe.fold_line"));

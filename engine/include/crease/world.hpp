@@ -23,6 +23,8 @@ enum SystemFlags : uint32_t {
   kSystemPlasticity = 1u << 3,  // curvature yield moves bending strain into a stored rest angle
   kSystemDamage = 1u << 4,      // plastic events weaken the hinge: B_eff = B / (1 + gamma delta)
   kSystemSelfCollision = 1u << 5,  // layers of the sheet keep the collision thickness apart
+  // With self-collision: edge-edge pairs too, not only vertex-triangle ones (README "Self-collision")
+  kSystemSelfCollisionEdges = 1u << 6,
 };
 
 enum class SolverMethod {
