@@ -22,7 +22,8 @@ struct StencilStore {
   std::vector<float> compliance;                   // alpha_b = (A0 + A1) / B_eff, m/N
   std::vector<float> lambdaX, lambdaY, lambdaZ;    // XPBD multiplier of the vector constraint
   // 1: the stencil bends along its normal only (its sheet's stretch is compliant; see
-  // projectBendingAlongNormal). Set by the bake; empty when no stencil does.
+  // projectBendingAlongNormal). Set by the bake, for the solve only (stale between a sheet's
+  // addition or removal and the next bake); empty when no stencil does.
   std::vector<uint8_t> alongNormal;
 
   // Rest state: only when some sheet has plasticity, damage or a rest mesh that is not flat

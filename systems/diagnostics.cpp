@@ -77,9 +77,9 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
       m.maxDamage = std::max(m.maxDamage, double(w.stencils.damage[s]));
       m.plasticStencils += w.stencils.plasticCurvature[s] != w.stencils.restCurvature[s];
     }
-    // k_b E = |C|^2 / (2 alpha_b) with C = v - F r_p (its normal part where the stencil bends
-    // along its normal only).
-    if (!w.stencils.alongNormal.empty() && w.stencils.alongNormal[s]) {
+    // k_b E = |C|^2 / (2 alpha_b) with C = v - F r_p (its normal part where the sheet bends
+    // along its normals only; asked of the sheet, as the stencils' flags wait for the bake).
+    if (sheet.bendsAlongNormal()) {
       Vec3d n = Vec3d::Zero();
       c = bisectorNormal<double>(x0.data(), x1.data(), x2.data(), x3.data(), n.data()) ? Vec3d(c.dot(n) / n.squaredNorm() * n)
                                                                                    : Vec3d::Zero();

@@ -741,8 +741,7 @@ static void setBendingCompliance(WorldState& w) {
   for (size_t s = 0; s < ss.size(); ++s) {
     const auto& q = ss.particles[s];
     const SheetRecord& sheet = w.sheets[ss.hasRestState() ? ss.sheet[s] : sheetOfParticle(w, q[0])];
-    // A compliant sheet's in-plane stiffness is its stretch's alone (projectBendingAlongNormal).
-    if ((sheet.systems & kSystemStretch) && sheet.material.stretchCompliance > 0) {
+    if (sheet.bendsAlongNormal()) {
       ss.alongNormal.resize(ss.size());
       ss.alongNormal[s] = 1;
     }

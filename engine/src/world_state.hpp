@@ -36,6 +36,9 @@ struct SheetRecord {
   std::vector<float> massScale;  // per slot, empty when every factor is 1
   uint32_t systems = 0;
   float meanEdgeLength = 0;  // m, of the rest mesh
+  // Its stencils bend along their normals only: its in-plane stiffness is its stretch's alone
+  // (projectBendingAlongNormal).
+  bool bendsAlongNormal() const { return (systems & kSystemStretch) && material.stretchCompliance > 0; }
 };
 
 struct BoxRecord {

@@ -71,3 +71,20 @@ TEST_CASE("bending: a compliant sheet stretching in its plane is held by its str
                       double(std::abs(bent[i].z - plain[i].z))});
   CHECK(apart < 1e-7);  // m
 }
+
+TEST_CASE("bending: measure() knows a compliant sheet added since the last step", "[physics][bending]") {
+  // The stencils' flags are set by the bake at the next step; measure() asks the sheet instead
+  // (reading the flags read past their end here, which ASan reports).
+  World world;
+  SheetDesc a = test::gridSheet(test::squareGrid(0.1f, 5));
+  a.material.stretchCompliance = 1.0f;
+  SheetId first, second;
+  REQUIRE(world.addSheet(a, &first).ok());
+  REQUIRE(world.step(1.0f / 60.0f).ok());
+  SheetDesc b = test::gridSheet(test::squareGrid(0.1f, 5, {0.2f, 0, 0}));
+  b.material.stretchCompliance = 1.0f;
+  REQUIRE(world.addSheet(b, &second).ok());
+  const SheetMeasures m = world.measure(second);
+  CHECK(m.finite);
+  CHECK(m.bendingEnergy < 1e-12);  // flat
+}
