@@ -39,15 +39,10 @@ TEST_CASE("solver: the AVX2 sweeps give the scalar sweeps' bits", "[determinism]
     const Metrics scalar = test::runSceneFile(scene, {"duration=0.5", "solver.vectorize=false"});
     CHECK(simd.stateHash == scalar.stateHash);
   }
-  // A compliant sheet's stencils bend along their normals only (projectBendingAlongNormal).
-  const std::vector<std::string> rubbery = {"duration=0.5", "sheet.material.stretch_compliance=1"};
-  auto rubberyWith = [&](const char* v) {
-    auto o = rubbery;
-    o.push_back(v);
-    return o;
-  };
-  CHECK(test::runSceneFile("stress/swing.json", rubberyWith("solver.vectorize=true")).stateHash ==
-        test::runSceneFile("stress/swing.json", rubberyWith("solver.vectorize=false")).stateHash);
+  // The rubbery swing: a compliant sheet's stencils bend along their normals only.
+  const char* rubbery = "sheet.material.stretch_compliance=1";
+  CHECK(test::runSceneFile("stress/swing.json", {"duration=0.5", rubbery, "solver.vectorize=true"}).stateHash ==
+        test::runSceneFile("stress/swing.json", {"duration=0.5", rubbery, "solver.vectorize=false"}).stateHash);
   // A compliant and an inextensible sheet in one world: the blocks of eight that straddle
   // them mix the two kinds of bending and run the scalar loop.
   auto twoSheets = [](bool vectorize, bool* mixed) {
