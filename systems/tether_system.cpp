@@ -185,6 +185,13 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
                   TetherStore& out) {
   constexpr size_t kMaxAnchors = 256;
   out.clear();
+  struct CornerTie {  // sorted so that a corner's ties run nearest first, outwards
+    uint32_t level, corner;
+    float length;
+    uint32_t particle;
+    auto operator<=>(const CornerTie&) const = default;
+  };
+  std::vector<CornerTie> cornerTies;
   for (const TetherSheet& sheet : sheets) {
     const uint32_t n = sheet.end - sheet.begin;
     // Connected pieces (union-find with path halving; the smaller index becomes the root).
@@ -288,6 +295,7 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
     std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
     std::vector<std::array<std::pair<float, uint32_t>, 2>> label(n);
     std::vector<uint8_t> labels(n, 0);
+    std::vector<uint32_t> depth(n, 0);  // the free corners on the way from i's nearest pin
     const auto labelled = [&](uint32_t i, uint32_t pin) {
       return labels[i] == 2 || (labels[i] == 1 && label[i][0].second == pin);
     };
@@ -310,6 +318,12 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
         if (std::get<0>(best) < INFINITY) queue.push(best);
         continue;
       }
+      if (labels[i] == 0 && sight && !pinned[sheet.begin + pivot]) {
+        // The way from the nearest pin reaches i straight from a free corner (its pivot, which
+        // has its own ties already, the search being nearest first): tie i to it too.
+        depth[i] = depth[pivot] + 1;
+        cornerTies.push_back({depth[i], sheet.begin + pivot, float(d - atPivot), sheet.begin + i});
+      }
       label[i][labels[i]++] = {float(d), pin};
       for (uint32_t k = start[i]; k < start[i + 1]; ++k) {
         const uint32_t j = adjacent[k].first;
@@ -323,6 +337,22 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
     for (uint32_t i = 0; i < n; ++i)
       if (!pinned[sheet.begin + i] && labels[i] > 0) emit(i, label[i][0], label[i][labels[i] - 1]);
   }
+  // Corner ties after the pin ties, by level and then by corner (a corner's ties all have
+  // the level after its own).
+  out.pinTies = uint32_t(out.size());
+  out.groupStart = {out.pinTies};
+  out.levelStart.clear();
+  std::sort(cornerTies.begin(), cornerTies.end());
+  for (size_t k = 0; k < cornerTies.size(); ++k) {
+    const CornerTie& c = cornerTies[k];
+    if (k > 0 && c.corner != cornerTies[k - 1].corner) out.groupStart.push_back(uint32_t(out.size()));
+    if (k == 0 || c.level != cornerTies[k - 1].level) out.levelStart.push_back(uint32_t(out.groupStart.size() - 1));
+    out.particle.push_back(c.particle);
+    out.anchor.push_back({c.corner, c.corner});
+    out.length.push_back({c.length, c.length});
+  }
+  if (!cornerTies.empty()) out.groupStart.push_back(uint32_t(out.size()));
+  out.levelStart.push_back(uint32_t(out.groupStart.size() - 1));
 }
 
 }  // namespace crease

@@ -5,8 +5,13 @@
 // stretches near them (the classic PBD stretchiness). An inextensible sheet can never
 // put a particle farther from a pin than its rest distance, so each free particle is
 // tied to its nearest pins by the unilateral constraint |p - a| <= L, projected onto the
-// free particle alone (the pin has w = 0). Rest distances are straight lines on the rest
-// sheet: exact for convex flat sheets, conservative (tighter) across holes or notches.
+// free particle alone (the pin has w = 0). Rest distances are the ways along the rest sheet
+// (straight lines where it is flat and convex). Where the way turns round a corner of the
+// outline (an L's inner corner, a hole's), the tie to the pin lets the far side swing round
+// the corner until the straight line is that long; so such a particle is also tied to the
+// corner, |p - c| <= L, a constraint between two free particles, projected on both by their
+// masses (moving only p would drag it after a moving corner with force the corner never feels,
+// and add energy: measured on the L shape).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -58,6 +63,20 @@ inline void solveTethers(const TetherStore& ts, ParticleStore& ps, size_t begin,
   }
 }
 
+// Ties to one corner, in turn: group [begin, end) of the store.
+inline void solveCornerTies(const TetherStore& ts, ParticleStore& ps, size_t begin, size_t end) {
+  for (size_t t = begin; t < end; ++t) {
+    const uint32_t i = ts.particle[t], c = ts.anchor[t][0];
+    const Vec3f d = ps.p(i) - ps.p(c);
+    const float len = d.norm(), limit = ts.length[t][0];
+    const float wi = ps.inverseMass(i), wc = ps.inverseMass(c);
+    if (len <= limit || !(wi + wc > 0)) continue;
+    const Vec3f step = d * ((len - limit) / (len * (wi + wc)));
+    ps.p(i) -= wi * step;
+    ps.p(c) += wc * step;
+  }
+}
+
 // A sheet to tether: its particles [begin, end) and its triangles (indices from begin).
 struct TetherSheet {
   uint32_t begin = 0, end = 0;
@@ -65,7 +84,8 @@ struct TetherSheet {
 };
 
 // Ties every free particle of each sheet to its two nearest pinned particles of the same
-// connected piece (a pin on another piece does not hold it). The rest distance must never be
+// connected piece (a pin on another piece does not hold it), and, on a flat sheet, to the
+// last free corner its way to the nearest pin turns at. The rest distance must never be
 // shorter than the distance along the sheet, or the tether would stretch the sheet itself:
 // - a flat rest sheet whose outline is convex (one boundary loop, every boundary vertex on
 //   the inner side of every boundary edge) takes straight lines, the exact distance; its pins

@@ -827,7 +827,6 @@ void bake(WorldState& w) {
     if ((s.systems & kSystemStretch) && s.material.stretchCompliance == 0)
       tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount, s.triangles});
   buildTethers(w.particles, w.pinned, tethered, w.tethers);
-  w.tetherSweep = {{0, uint32_t(w.tethers.size())}, 1, false};  // one record per particle: one range
   w.useAvx2 = w.solver.vectorize && cpuHasAvx2();
   w.strainCap = {};  // its adjacency names the old edge order
   w.needsBake = false;
@@ -887,6 +886,24 @@ static void sweep(const WorldState& w, const SweepRanges& r, F&& solve) {
     parallelBlocks(w, size_t(r.evenBands), size_t(r.bands), 1, bandsOf);
   }
   if (r.hasOverflow) solve(r.start[r.overflowRange()], r.start[r.overflowRange() + 1], false);
+}
+
+// Ties to pins (one per particle), then ties to corners level by level, a level's corners in
+// parallel (they share no particle) and each corner's ties in turn.
+static void solveAllTethers(WorldState& w) {
+  const TetherStore& ts = w.tethers;
+  ParticleStore& ps = w.particles;
+  forRange(w, ts.pinTies, [&](size_t b, size_t e) { solveTethers(ts, ps, b, e); });
+  const auto groups = [&](size_t first, size_t last) {
+    for (size_t g = first; g < last; ++g) solveCornerTies(ts, ps, ts.groupStart[g], ts.groupStart[g + 1]);
+  };
+  for (size_t k = 0; k + 1 < ts.levelStart.size(); ++k) {
+    const size_t first = ts.levelStart[k], last = ts.levelStart[k + 1];
+    if (ts.groupStart[last] - ts.groupStart[first] < WorldState::kParallelThreshold)
+      groups(first, last);
+    else
+      parallelBlocks(w, first, last, 1, groups);
+  }
 }
 
 // The adaptive substeps' measure: max |L'/L - 1| over rigid edges with a free end
@@ -1324,7 +1341,7 @@ static void substep(WorldState& w, float h) {
   // complete, and the multipliers, though summed, never feed back).
   const float complianceScale = w.solver.method == SolverMethod::kPbd ? 0.0f : invH2;
   for (int it = 0; it < w.solver.iterations; ++it) {
-    sweep(w, w.tetherSweep, [&](size_t b, size_t e, bool) { solveTethers(w.tethers, ps, b, e); });
+    solveAllTethers(w);
     if (w.solver.method == SolverMethod::kJacobi) {
       Vec3f* delta = w.jacobiDelta.data();
       const float omega = w.solver.relaxation;

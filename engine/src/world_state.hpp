@@ -145,7 +145,7 @@ class WorldState {
   // Set by anything that changes topology or pins; the next step recolours.
   bool needsBake = true;
   bool useAvx2 = false;  // set by the bake: solver.vectorize and the CPU has AVX2
-  SweepRanges stretchSweep, tetherSweep, bendSweep;
+  SweepRanges stretchSweep, bendSweep;
   JacobiAdjacency stretchAdjacency, bendAdjacency;  // jacobi only
   std::vector<Vec3f> jacobiDelta;                   // jacobi only: per-constraint corrections
   std::unique_ptr<tbb::task_arena> ownArena;  // sized by setThreads

@@ -2,6 +2,9 @@
 // at any thread count.
 #include <catch2/catch.hpp>
 
+#include <cmath>
+
+#include "engine/src/world_state.hpp"
 #include "test_support.hpp"
 
 using namespace crease;
@@ -40,5 +43,48 @@ TEST_CASE("determinism: adaptive substeps rise the same way at 1, 2 and 3 thread
     const Metrics many = test::runSceneFile("drape.json", strained, threads);
     CHECK(many.stateHash == one.stateHash);
     CHECK(many.meanSubsteps == one.meanSubsteps);
+  }
+}
+
+TEST_CASE("determinism: ties round a slot's corners give the same bits at 1, 2 and 3 threads", "[determinism]") {
+  // A 256^2 sheet with a slot across 80% of it, hung by its top edge: the ways to the pins
+  // from below the slot turn at its upper corners (and at particles where lines of sight
+  // graze the outline), and more than kParallelThreshold particles are tied to those corners
+  // in the first level, so its groups run in parallel.
+  SheetDesc desc = test::gridSheet(test::squareGrid(0.5f, 256));
+  const std::vector<std::array<uint32_t, 3>> all = std::move(desc.triangles);
+  desc.triangles.clear();
+  for (const auto& t : all) {
+    const float cx = (desc.positions[t[0]].x + desc.positions[t[1]].x + desc.positions[t[2]].x) / 3;
+    const float cz = (desc.positions[t[0]].z + desc.positions[t[1]].z + desc.positions[t[2]].z) / 3;
+    if (!(std::abs(cx - 0.25f) < 0.2f && std::abs(cz - 0.3f) < 0.02f)) desc.triangles.push_back(t);
+  }
+  std::vector<int> index(desc.positions.size(), -1);  // the slot's inner vertices go
+  std::vector<Vec3> used;
+  for (auto& t : desc.triangles)
+    for (uint32_t& v : t) {
+      if (index[v] < 0) index[v] = int(used.size()), used.push_back(desc.positions[v]);
+      v = uint32_t(index[v]);
+    }
+  desc.positions = used;
+  std::vector<uint32_t> top;
+  for (uint32_t i = 0; i < used.size(); ++i)
+    if (used[i].z > 0.5f - 1e-6f) top.push_back(i);
+  uint64_t hash1 = 0;
+  for (int threads : {1, 2, 3}) {
+    World world;
+    SheetId id;
+    REQUIRE(world.setThreads(threads).ok());
+    REQUIRE(world.addSheet(desc, &id).ok());
+    REQUIRE(world.pin(id, top).ok());
+    for (int k = 0; k < 3; ++k) REQUIRE(world.step(1.0f / 60).ok());
+    const TetherStore& ts = world.state().tethers;
+    REQUIRE(ts.levelStart.size() >= 2);
+    CHECK(ts.levelStart[1] - ts.levelStart[0] >= 2);  // the first level's corners: two or more
+    CHECK(ts.groupStart[ts.levelStart[1]] - ts.groupStart[ts.levelStart[0]] >= WorldState::kParallelThreshold);
+    if (threads == 1)
+      hash1 = world.stateHash();
+    else
+      CHECK(world.stateHash() == hash1);
   }
 }

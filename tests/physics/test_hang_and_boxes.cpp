@@ -1,5 +1,6 @@
 // Whole-scene physics: a hanging sheet settles; boxes hold paper out.
 #include <catch2/catch.hpp>
+#include <cmath>
 
 #include "crease/world.hpp"
 #include "crease/grid.hpp"
@@ -22,6 +23,32 @@ TEST_CASE("hang: without long-range attachments the sheet stretches (the failure
   const Metrics plain = test::runSceneFile("hang.json", {"duration=1", "sheet.material.stretch_compliance=1e-12"});
   REQUIRE(plain.finite);
   CHECK(plain.maxEdgeStrain > 10 * tethered.maxEdgeStrain);
+}
+
+TEST_CASE("hang: an L's arm hangs from its inner corner, stretched little and gaining no energy", "[physics][hang]") {
+  // The stress suite's L, pinned along the top of its upright: the arm's tie to the pin runs
+  // round the inner corner, slack until the arm has swung far round it, so the arm's top edge
+  // once ended 11% stretched. Ties to the corner hold it; they move both ends, so no method
+  // gains mechanical energy (moving only the arm's end did: 5e-4 J under serial-gs).
+  for (const char* method : {"colored-gs", "serial-gs"}) {
+    INFO(method);
+    const Scene scene = loadScene(test::scenePath("stress/lshape.json"), {std::string("solver.method=") + method});
+    World world;
+    const SheetId id = test::runToEnd(scene, world);
+    std::vector<Vec3> x(world.particleCount(id)), rest(x.size());
+    std::vector<std::array<uint32_t, 3>> triangles(world.triangleCount(id));
+    REQUIRE(world.copyPositions(id, x).ok());
+    REQUIRE(world.copyRestPositions(id, rest).ok());
+    REQUIRE(world.copyTriangles(id, triangles).ok());
+    const auto distance = [](Vec3 a, Vec3 b) { return std::hypot(a.x - b.x, a.y - b.y, a.z - b.z); };
+    double stretch = 0;  // the most any edge is longer than at rest
+    for (const auto& t : triangles)
+      for (int k = 0; k < 3; ++k)
+        stretch = std::max(stretch, distance(x[t[k]], x[t[(k + 1) % 3]]) / distance(rest[t[k]], rest[t[(k + 1) % 3]]) - 1.0);
+    CHECK(stretch < 0.05);
+    const Metrics m = test::runSceneFile("stress/lshape.json", {std::string("solver.method=") + method});
+    CHECK(m.maxMechanicalEnergyGain == 0.0);  // kinetic plus potential never above the start
+  }
 }
 
 namespace {

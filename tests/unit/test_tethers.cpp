@@ -93,9 +93,9 @@ TEST_CASE("tethers: across a notch they follow the sheet, never the straight lin
     LSheet l;
     buildL(l, cut);
     const TetherStore& ts = l.world.state().tethers;
-    REQUIRE(ts.size() == l.rest.size() - 1);
+    REQUIRE(ts.pinTies == l.rest.size() - 1);
     const Vec3f pin = l.world.state().particles.rest[ts.anchor[0][0]];
-    for (size_t t = 0; t < ts.size(); ++t) {
+    for (size_t t = 0; t < ts.pinTies; ++t) {
       const Vec3f x = l.world.state().particles.rest[ts.particle[t]];
       const float straight = (x - pin).norm();
       const Vec3f inner(0.05f, 0.0f, 0.05f);
@@ -113,6 +113,78 @@ TEST_CASE("tethers: across a notch they follow the sheet, never the straight lin
         CHECK(ts.length[t][0] <= along * 1.0001f);
     }
   }
+}
+
+TEST_CASE("tethers: past the L's inner corner, particles are tied to the corner too", "[unit][tethers]") {
+  // Every particle whose way to the pin turns at the inner corner (5, 5) cm, or runs straight
+  // through it (x + z = 10 cm), is tied to the last particle that way turns at or passes
+  // through: the inner corner, or one on the straight line on from it (where the line of sight
+  // runs along an edge or through a vertex). Nothing else is tied, and the convex square has
+  // no such ties.
+  for (bool cut : {false, true}) {
+    LSheet l;
+    buildL(l, cut);
+    const WorldState& w = l.world.state();
+    const TetherStore& ts = w.tethers;
+    const Vec3f inner(0.05f, 0.0f, 0.05f);
+    size_t blocked = 0;
+    for (const Vec3& x : l.rest) blocked += cut && x.x > 0.05f + 1e-6f && x.x + x.z > 0.1f - 1e-6f;
+    CHECK(ts.size() - ts.pinTies == blocked);
+    REQUIRE(ts.groupStart.back() == ts.size());
+    REQUIRE(ts.levelStart.back() == ts.groupStart.size() - 1);
+    if (!cut) {
+      CHECK(ts.groupStart.size() == 1);  // no groups, no levels
+      continue;
+    }
+    std::vector<uint8_t> tiedBefore(w.particles.size(), 0);  // by an earlier level
+    for (size_t k = 0; k + 1 < ts.levelStart.size(); ++k) {
+      for (uint32_t g = ts.levelStart[k]; g < ts.levelStart[k + 1]; ++g) {
+        const uint32_t corner = ts.anchor[ts.groupStart[g]][0];
+        const Vec3f c = w.particles.rest[corner];
+        // The first level's corner is the inner one; later ones were tied before.
+        CHECK((k == 0 ? (c - inner).norm() < 1e-6f : tiedBefore[corner] == 1));
+        float previous = 0;
+        for (uint32_t t = ts.groupStart[g]; t < ts.groupStart[g + 1]; ++t) {
+          const Vec3f x = w.particles.rest[ts.particle[t]];
+          INFO("particle at (" << x.x() << ", " << x.z() << "), corner at (" << c.x() << ", " << c.z() << ")");
+          CHECK(x.x() > 0.05f + 1e-6f);
+          CHECK(x.x() + x.z() > 0.1f - 1e-6f);
+          CHECK(ts.anchor[t] == std::array{corner, corner});
+          CHECK(ts.length[t][0] == Approx((x - c).norm()).epsilon(1e-5));
+          CHECK((c - inner).norm() + (x - c).norm() == Approx((x - inner).norm()).epsilon(1e-5));  // on the way
+          CHECK(ts.length[t][0] >= previous);  // nearest first
+          previous = ts.length[t][0];
+        }
+      }
+      for (uint32_t t = ts.groupStart[ts.levelStart[k]]; t < ts.groupStart[ts.levelStart[k + 1]]; ++t)
+        tiedBefore[ts.particle[t]] = 1;
+    }
+  }
+}
+
+TEST_CASE("tethers: a corner tie moves both ends by their masses and keeps their momentum", "[unit][tethers]") {
+  // A corner of mass 1 and a particle of mass 3, 0.3 m apart, tied at 0.2 m: the 0.1 m is
+  // shared 3 : 1, so their centre of mass stays put; slack, nothing moves.
+  ParticleStore ps;
+  ps.resize(2);
+  ps.predicted[0] = {0, 0, 0, 1.0f};
+  ps.predicted[1] = {0.3f, 0, 0, 1.0f / 3.0f};
+  TetherStore ts;
+  ts.particle = {1};
+  ts.anchor = {{0, 0}};
+  ts.length = {{0.2f, 0.2f}};
+  ts.groupStart = {0, 1};
+  ts.levelStart = {0, 1};
+  const Vec3f centre = (ps.p(0) + 3 * ps.p(1)) / 4;
+  REQUIRE(centre.x() == Approx(0.225f));
+  solveCornerTies(ts, ps, 0, 1);
+  CHECK((ps.p(1) - ps.p(0)).norm() == Approx(0.2f).epsilon(1e-6));
+  CHECK(ps.p(0).x() == Approx(0.075f).epsilon(1e-5));
+  CHECK(((ps.p(0) + 3 * ps.p(1)) / 4 - centre).norm() < 1e-6f);
+  const Vec3f before[2] = {ps.p(0), ps.p(1)};
+  solveCornerTies(ts, ps, 0, 1);  // now exactly at its length
+  CHECK((ps.p(0) - before[0]).norm() < 1e-6f);
+  CHECK((ps.p(1) - before[1]).norm() < 1e-6f);
 }
 
 TEST_CASE("tethers: across a slit they go round its tip, and a tilted L builds", "[unit][tethers]") {
@@ -134,7 +206,7 @@ TEST_CASE("tethers: across a slit they go round its tip, and a tilted L builds",
     const WorldState& w = world.state();
     const Vec3f tip = w.particles.rest[w.sheets[0].particleBegin + w.sheets[0].slot(4)];
     const Vec3f pinned = w.particles.rest[w.sheets[0].particleBegin + w.sheets[0].slot(6)];
-    for (size_t t = 0; t < w.tethers.size(); ++t) {
+    for (size_t t = 0; t < w.tethers.pinTies; ++t) {
       const Vec3f x = w.particles.rest[w.tethers.particle[t]];
       // Below the slit (z < 10 cm, or on its lower side) the way runs round the tip.
       const bool below = x.z() < 0.1f - 1e-6f || w.tethers.particle[t] == w.sheets[0].particleBegin + w.sheets[0].slot(9);
@@ -164,5 +236,5 @@ TEST_CASE("tethers: across a slit they go round its tip, and a tilted L builds",
   const uint32_t pin = 2;
   REQUIRE(world.pin(id, std::span<const uint32_t>(&pin, 1)).ok());
   REQUIRE(world.step(1e-3f).ok());
-  CHECK(world.state().tethers.size() == 10);
+  CHECK(world.state().tethers.pinTies == 10);
 }
