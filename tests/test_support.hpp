@@ -27,6 +27,25 @@ inline SheetDesc gridSheet(const GridDesc& grid, uint32_t systems = kSystemStret
   return s;
 }
 
+// Keeps the triangles whose centre (x, z) `keep` accepts, and only the particles they use.
+template <class Keep>
+void cutSheet(SheetDesc& desc, Keep&& keep) {
+  std::vector<std::array<uint32_t, 3>> kept;
+  for (const auto& t : desc.triangles) {
+    const auto& p = desc.positions;
+    if (keep((p[t[0]].x + p[t[1]].x + p[t[2]].x) / 3, (p[t[0]].z + p[t[1]].z + p[t[2]].z) / 3)) kept.push_back(t);
+  }
+  std::vector<int> index(desc.positions.size(), -1);
+  std::vector<Vec3> used;
+  for (auto& t : kept)
+    for (uint32_t& v : t) {
+      if (index[v] < 0) index[v] = int(used.size()), used.push_back(desc.positions[v]);
+      v = uint32_t(index[v]);
+    }
+  desc.positions = std::move(used);
+  desc.triangles = std::move(kept);
+}
+
 // A square grid of n x n particles, `size` metres wide, its (x min, z min) corner at origin.
 inline GridDesc squareGrid(float size, int n, Vec3 origin = {}) {
   GridDesc g;

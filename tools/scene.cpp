@@ -389,7 +389,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
   if (root.has("solver")) {
     const Field s = root["solver"];
     s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "max_substep_factor",
-              "strain_limit", "strain_cap"});
+              "strain_limit", "strain_cap", "chebyshev_rho"});
     if (s.has("relaxation")) {
       const double omega = s["relaxation"].positive();
       if (omega >= 2) s["relaxation"].fail("must be below 2");
@@ -408,6 +408,11 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
       const Field cap = s["strain_cap"];
       scene.solver.strainCap = float(cap.nonNegative());
       if (scene.solver.strainCap >= 1) cap.fail("must be below 1 (got " + cap.value.dump() + ")");
+    }
+    if (s.has("chebyshev_rho")) {
+      const Field rho = s["chebyshev_rho"];
+      scene.solver.chebyshevRho = float(rho.nonNegative());
+      if (scene.solver.chebyshevRho >= 1) rho.fail("must be below 1 (got " + rho.value.dump() + ")");
     }
     if (s.has("damping")) scene.solver.damping = float(s["damping"].nonNegative());
     if (s.has("method")) {

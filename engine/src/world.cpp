@@ -293,6 +293,7 @@ Status World::setSolver(const SolverSettings& s) {
     return invalid("solver max_substep_factor must be in [1, 1024]");
   if (!(std::isfinite(s.strainLimit) && s.strainLimit > 0)) return invalid("solver strain_limit must be positive and finite");
   if (!(s.strainCap >= 0 && s.strainCap < 1)) return invalid("solver strain_cap must be in [0, 1)");
+  if (!(s.chebyshevRho >= 0 && s.chebyshevRho < 1)) return invalid("solver chebyshev_rho must be in [0, 1)");
   if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
   state_->solver = s;
   state_->substepsHeld = 0;  // new settings may help where the old ones did not
@@ -906,6 +907,65 @@ static void solveAllTethers(WorldState& w) {
   }
 }
 
+// Chebyshev acceleration (SolverSettings::chebyshevRho; Wang 2015, "A Chebyshev semi-iterative
+// approach for accelerating projective and position-based dynamics"). The multipliers move
+// with the positions: pushing the positions on alone changes what XPBD converges to (the
+// cantilever's converged tip drop fell from 31 to 22 mm). The last iterate is never pushed,
+// so a substep ends on a plain sweep (pushing it made the swing at 1 x 2 blow up).
+class Chebyshev {
+ public:
+  static constexpr int kFirst = 4;  // the first iterate pushed on (Wang's S; from the 2nd, 10 stress rows failed)
+
+  explicit Chebyshev(WorldState& w) : w_(w) {
+    on_ = w.solver.chebyshevRho > 0 && w.solver.iterations > kFirst;
+    if (!on_) return;
+    for (int slot = 0; slot < 2; ++slot) {
+      w.chebyshevPositions[slot].resize(w.particles.size());
+      forRange(w, w.particles.size(), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) w.chebyshevPositions[slot][i] = w.particles.p(i);
+      });
+      for (int q = 0; q < 4; ++q) w.chebyshevLambda[slot][q] = *lambdas()[q];
+    }
+  }
+
+  // Before iteration `it`: the iterate the iterations so far left becomes x_it (the last one,
+  // which no iteration follows, is never seen here).
+  void iterate(int it) {
+    if (!on_ || it == 0) return;
+    const float rho2 = w_.solver.chebyshevRho * w_.solver.chebyshevRho;
+    const bool push = it >= kFirst;
+    if (push) omega_ = it == kFirst ? 2.0f / (2.0f - rho2) : 4.0f / (4.0f - rho2 * omega_);
+    // Slot (it % 2) holds x_{it-2}, the other x_{it-1}; x_it replaces x_{it-2}.
+    std::vector<Vec3f>& older = w_.chebyshevPositions[it % 2];
+    ParticleStore& ps = w_.particles;
+    const float omega = omega_;
+    forRange(w_, ps.size(), [&](size_t b, size_t e) {
+      for (size_t i = b; i < e; ++i) {
+        if (push && ps.inverseMass(i) != 0.0f) ps.p(i) = omega * (ps.p(i) - older[i]) + older[i];
+        older[i] = ps.p(i);
+      }
+    });
+    for (int q = 0; q < 4; ++q) {
+      std::vector<float>& lambda = *lambdas()[q];
+      std::vector<float>& olderLambda = w_.chebyshevLambda[it % 2][q];
+      forRange(w_, lambda.size(), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) {
+          if (push) lambda[i] = omega * (lambda[i] - olderLambda[i]) + olderLambda[i];
+          olderLambda[i] = lambda[i];
+        }
+      });
+    }
+  }
+
+ private:
+  std::array<std::vector<float>*, 4> lambdas() {
+    return {&w_.edges.lambda, &w_.stencils.lambdaX, &w_.stencils.lambdaY, &w_.stencils.lambdaZ};
+  }
+  WorldState& w_;
+  bool on_ = false;
+  float omega_ = 1.0f;
+};
+
 // The adaptive substeps' measure: max |L'/L - 1| over rigid edges with a free end
 // (compliant edges stretch by design, unless plain PBD solves them rigid; an edge between
 // two pinned or driven particles is not the solver's to hold). A maximum per block of edges,
@@ -1340,7 +1400,9 @@ static void substep(WorldState& w, float h) {
   // XPBD's alpha~ = alpha / h^2; plain PBD has no compliance (alpha~ = 0: every projection is
   // complete, and the multipliers, though summed, never feed back).
   const float complianceScale = w.solver.method == SolverMethod::kPbd ? 0.0f : invH2;
+  Chebyshev chebyshev(w);
   for (int it = 0; it < w.solver.iterations; ++it) {
+    chebyshev.iterate(it);
     solveAllTethers(w);
     if (w.solver.method == SolverMethod::kJacobi) {
       Vec3f* delta = w.jacobiDelta.data();

@@ -148,6 +148,10 @@ class WorldState {
   SweepRanges stretchSweep, bendSweep;
   JacobiAdjacency stretchAdjacency, bendAdjacency;  // jacobi only
   std::vector<Vec3f> jacobiDelta;                   // jacobi only: per-constraint corrections
+  // Chebyshev acceleration only: the two iterates before the current one (slot k % 2 holds
+  // iterate k), positions and the multipliers (edges, then the stencils' x, y, z).
+  std::array<std::vector<Vec3f>, 2> chebyshevPositions;
+  std::array<std::array<std::vector<float>, 4>, 2> chebyshevLambda;
   std::unique_ptr<tbb::task_arena> ownArena;  // sized by setThreads
   std::unique_ptr<ThreadPool> ownPool;        // instead, in CREASE_STD_THREADS builds (TSan)
   tbb::task_arena* arena = nullptr;           // ownArena, the host's, or none

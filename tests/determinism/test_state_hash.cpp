@@ -52,21 +52,8 @@ TEST_CASE("determinism: ties round a slot's corners give the same bits at 1, 2 a
   // graze the outline), and more than kParallelThreshold particles are tied to those corners
   // in the first level, so its groups run in parallel.
   SheetDesc desc = test::gridSheet(test::squareGrid(0.5f, 256));
-  const std::vector<std::array<uint32_t, 3>> all = std::move(desc.triangles);
-  desc.triangles.clear();
-  for (const auto& t : all) {
-    const float cx = (desc.positions[t[0]].x + desc.positions[t[1]].x + desc.positions[t[2]].x) / 3;
-    const float cz = (desc.positions[t[0]].z + desc.positions[t[1]].z + desc.positions[t[2]].z) / 3;
-    if (!(std::abs(cx - 0.25f) < 0.2f && std::abs(cz - 0.3f) < 0.02f)) desc.triangles.push_back(t);
-  }
-  std::vector<int> index(desc.positions.size(), -1);  // the slot's inner vertices go
-  std::vector<Vec3> used;
-  for (auto& t : desc.triangles)
-    for (uint32_t& v : t) {
-      if (index[v] < 0) index[v] = int(used.size()), used.push_back(desc.positions[v]);
-      v = uint32_t(index[v]);
-    }
-  desc.positions = used;
+  test::cutSheet(desc, [](float x, float z) { return !(std::abs(x - 0.25f) < 0.2f && std::abs(z - 0.3f) < 0.02f); });
+  const std::vector<Vec3>& used = desc.positions;
   std::vector<uint32_t> top;
   for (uint32_t i = 0; i < used.size(); ++i)
     if (used[i].z > 0.5f - 1e-6f) top.push_back(i);

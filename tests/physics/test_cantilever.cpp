@@ -17,6 +17,7 @@ struct Settings {
   int substeps = 16, iterations = 50;
   int rows = 12;         // rows of equilateral triangles along the 10 cm free length
   double alpha = 2.616;  // q L^3 / B; paper80's own: 0.08 * 9.81 * 0.1^3 / 3e-4
+  double chebyshevRho = 0;
 };
 
 // The settled tip drop, m, built as tools/accuracy_speed builds the mesh.
@@ -27,6 +28,7 @@ double settledDrop(const Settings& s) {
   return test::runSceneFile("cantilever.json",
                             {"duration=2", "solver.damping=4", "solver.substeps=" + std::to_string(s.substeps),
                              "solver.iterations=" + std::to_string(s.iterations), "solver.method=" + s.method,
+                             "solver.chebyshev_rho=" + std::to_string(s.chebyshevRho),
                              "sheet.material.density=" + std::to_string(density),
                              "sheet.grid.resolution=[" + std::to_string(columns) + "," + std::to_string(s.rows + 2) + "]",
                              "sheet.grid.size=[" + std::to_string((columns - 1) * dx) + "," +
@@ -53,6 +55,22 @@ TEST_CASE("cantilever: once converged, XPBD's sag does not depend on the iterati
   REQUIRE(xpbd50 > 0.03);  // it sags (the elastica: 30 mm)
   CHECK(xpbd200 == Approx(xpbd50).epsilon(0.01));
   CHECK(pbd200 < 0.5 * pbd50);
+}
+
+TEST_CASE("cantilever: Chebyshev acceleration converges to XPBD's sag, and sooner", "[physics][solver]") {
+  Settings s;
+  s.iterations = 200;
+  const double converged = settledDrop(s);
+  s.chebyshevRho = 0.85;
+  const double accelerated200 = settledDrop(s);
+  s.iterations = 10;
+  const double accelerated10 = settledDrop(s);
+  s.chebyshevRho = 0;
+  const double plain10 = settledDrop(s);
+  INFO("tip drop: converged " << converged << " m; accelerated at 200 / 10 iterations " << accelerated200 << " / "
+                              << accelerated10 << " m; plain at 10 " << plain10 << " m");
+  CHECK(accelerated200 == Approx(converged).epsilon(0.01));
+  CHECK(std::abs(accelerated10 - converged) < std::abs(plain10 - converged));
 }
 
 TEST_CASE("cantilever: converged, alpha 3 hangs within 2% of the elastica, closer as the mesh is refined",

@@ -75,6 +75,8 @@ TEST_CASE("bad input: numbers out of range", "[unit][input]") {
   CHECK_THAT(errorOf(kGood, {}, {"solver.strain_limit=-0.05"}), Contains("solver.strain_limit: must be positive"));
   CHECK_THAT(errorOf(kGood, {}, {"solver.strain_cap=-0.1"}), Contains("solver.strain_cap: must be non-negative"));
   CHECK_THAT(errorOf(kGood, {}, {"solver.strain_cap=1"}), Contains("solver.strain_cap: must be below 1"));
+  CHECK_THAT(errorOf(kGood, {}, {"solver.chebyshev_rho=-0.5"}), Contains("solver.chebyshev_rho: must be non-negative"));
+  CHECK_THAT(errorOf(kGood, {}, {"solver.chebyshev_rho=1"}), Contains("solver.chebyshev_rho: must be below 1"));
   CHECK_THAT(errorOf(kGood, {}, {"sheet.grid.resolution=[1,5]"}), Contains("sheet.grid.resolution[0]"));
 }
 

@@ -140,6 +140,11 @@ TEST_CASE("embedding: stale ids and bad arguments return their status and leave 
     s.strainLimit = limit;
     unchanged(world.setSolver(s), StatusCode::kInvalidArgument);
   }
+  for (float rho : {std::nanf(""), -0.1f, 1.0f}) {
+    SolverSettings s;
+    s.chebyshevRho = rho;
+    unchanged(world.setSolver(s), StatusCode::kInvalidArgument);
+  }
   unchanged(world.step(-1.0f), StatusCode::kInvalidArgument);
   unchanged(world.step(std::nanf("")), StatusCode::kInvalidArgument);
   unchanged(world.setThreads(-1), StatusCode::kInvalidArgument);

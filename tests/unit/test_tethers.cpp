@@ -56,24 +56,9 @@ struct LSheet {
 };
 
 void buildL(LSheet& l, bool cutQuadrant) {
-  GridMesh grid;
-  REQUIRE(makeGrid(test::squareGrid(0.1f, 11), &grid).ok());
-  SheetDesc desc;
-  desc.positions = grid.positions;
-  for (const auto& t : grid.triangles) {
-    const Vec3 c = {(grid.positions[t[0]].x + grid.positions[t[1]].x + grid.positions[t[2]].x) / 3, 0,
-                    (grid.positions[t[0]].z + grid.positions[t[1]].z + grid.positions[t[2]].z) / 3};
-    if (!cutQuadrant || c.x < 0.05f || c.z < 0.05f) desc.triangles.push_back(t);
-  }
-  // Vertices the cut leaves without triangles go too (a sheet has none unused).
-  std::vector<int> index(desc.positions.size(), -1);
-  std::vector<Vec3> used;
-  for (auto& t : desc.triangles)
-    for (uint32_t& v : t) {
-      if (index[v] < 0) index[v] = int(used.size()), used.push_back(desc.positions[v]);
-      v = uint32_t(index[v]);
-    }
-  desc.positions = used;
+  SheetDesc desc = test::gridSheet(test::squareGrid(0.1f, 11));
+  test::cutSheet(desc, [&](float x, float z) { return !cutQuadrant || x < 0.05f || z < 0.05f; });
+  const std::vector<Vec3>& used = desc.positions;
   l.rest = used;
   REQUIRE(l.world.addSheet(desc, &l.id).ok());
   uint32_t corner = 0;  // (0, 10) cm

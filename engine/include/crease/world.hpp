@@ -84,6 +84,14 @@ struct SolverSettings {
   // unchanged, to the bit; one where contacts keep edges outside the cap (a sheet resting on a
   // post at 1 x 2) pays for its passes every substep. 0 turns it off.
   float strainCap = 0.3f;            // in [0, 1); 0 skips it
+  // Chebyshev acceleration (README "Chebyshev acceleration", after Wang 2015), off unless
+  // chebyshevRho > 0: from the 4th iteration of a substep to the one before its last, each
+  // iterate (positions and XPBD multipliers) is pushed on past the one two before it,
+  // x = omega_k (x_hat - x_{k-2}) + x_{k-2}, omega rising from 2 / (2 - rho^2) towards the
+  // Chebyshev bound. rho estimates the iteration's spectral radius: too high and it overshoots.
+  // Costs two copies of the particles' and multipliers' state a substep and a pass over them
+  // an iteration.
+  float chebyshevRho = 0.0f;         // in [0, 1); 0 skips it
 };
 
 struct SheetDesc {
