@@ -4,8 +4,9 @@
 // a sweep over them needs no colouring. The rest tie a particle to the free corner its way
 // from the nearest pin turns at last (anchor[0] == anchor[1], both lengths equal), grouped by
 // corner: group g is [groupStart[g], groupStart[g + 1]), and the groups of level k are
-// [levelStart[k], levelStart[k + 1]). A level's corners are tied themselves only to pins or
-// at earlier levels, so its groups share no particle and run in parallel, each in turn.
+// [levelStart[k], levelStart[k + 1]). A particle has one corner tie at most, and a level's
+// corners are tied themselves only to pins or at earlier levels, so a level's groups share no
+// particle and run in parallel, each in turn.
 #include <array>
 #include <cstdint>
 #include <vector>

@@ -295,7 +295,9 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
     std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
     std::vector<std::array<std::pair<float, uint32_t>, 2>> label(n);
     std::vector<uint8_t> labels(n, 0);
-    std::vector<uint32_t> depth(n, 0);  // the free corners on the way from i's nearest pin
+    // i's level: 0 without a corner tie, else 1 + its corner's level. Set once, when i gets its
+    // first label; the corner has one already (it may have reached it from another pin).
+    std::vector<uint32_t> depth(n, 0);
     const auto labelled = [&](uint32_t i, uint32_t pin) {
       return labels[i] == 2 || (labels[i] == 1 && label[i][0].second == pin);
     };
@@ -319,8 +321,9 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
         continue;
       }
       if (labels[i] == 0 && sight && !pinned[sheet.begin + pivot]) {
-        // The way from the nearest pin reaches i straight from a free corner (its pivot, which
-        // has its own ties already, the search being nearest first): tie i to it too.
+        // The way from the nearest pin reaches i straight from a free particle: its pivot, a
+        // corner of the outline, a particle on the line through one, or, where the line of
+        // sight grazes the outline, a neighbour (a tie as long as a link then). Tie i to it too.
         depth[i] = depth[pivot] + 1;
         cornerTies.push_back({depth[i], sheet.begin + pivot, float(d - atPivot), sheet.begin + i});
       }

@@ -295,6 +295,10 @@ Status World::setSolver(const SolverSettings& s) {
   if (!(s.strainCap >= 0 && s.strainCap < 1)) return invalid("solver strain_cap must be in [0, 1)");
   if (!(s.chebyshevRho >= 0 && s.chebyshevRho < 1)) return invalid("solver chebyshev_rho must be in [0, 1)");
   if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
+  if (s.chebyshevRho == 0) {  // its history is scratch: let it go
+    state_->chebyshevPositions = {};
+    state_->chebyshevLambda = {};
+  }
   state_->solver = s;
   state_->substepsHeld = 0;  // new settings may help where the old ones did not
   return Status::success();
