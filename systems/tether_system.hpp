@@ -21,6 +21,7 @@
 
 #include "ecs/particle_store.hpp"
 #include "ecs/tether_store.hpp"
+#include "systems/distance_kernel.hpp"
 
 namespace crease {
 
@@ -67,13 +68,9 @@ inline void solveTethers(const TetherStore& ts, ParticleStore& ps, size_t begin,
 inline void solveCornerTies(const TetherStore& ts, ParticleStore& ps, size_t begin, size_t end) {
   for (size_t t = begin; t < end; ++t) {
     const uint32_t i = ts.particle[t], c = ts.anchor[t][0];
-    const Vec3f d = ps.p(i) - ps.p(c);
-    const float len = d.norm(), limit = ts.length[t][0];
-    const float wi = ps.inverseMass(i), wc = ps.inverseMass(c);
-    if (len <= limit || !(wi + wc > 0)) continue;
-    const Vec3f step = d * ((len - limit) / (len * (wi + wc)));
-    ps.p(i) -= wi * step;
-    ps.p(c) += wc * step;
+    const float limit = ts.length[t][0];
+    if ((ps.p(i) - ps.p(c)).squaredNorm() <= limit * limit) continue;  // slack: a tie never pushes
+    projectDistance(ps.p(i).data(), ps.p(c).data(), ps.inverseMass(i), ps.inverseMass(c), limit, 0.0f, 0.0f);
   }
 }
 
