@@ -152,7 +152,8 @@ Material parseMaterial(const Field& f) {
   if (f.has("weakening")) m.weakening = float(f["weakening"].nonNegative());
   if (f.has("friction")) m.friction = float(f["friction"].nonNegative());
   if (f.has("thickness")) m.thickness = float(f["thickness"].positive());
-  if (f.has("collision_thickness")) m.collisionThickness = float(f["collision_thickness"].positive());
+  // 0, as in Material, asks for the default: a quarter of the mean edge length.
+  if (f.has("collision_thickness")) m.collisionThickness = float(f["collision_thickness"].nonNegative());
   return m;
 }
 

@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 
+#include "engine/src/world_state.hpp"
 #include "test_support.hpp"
 
 using namespace crease;
@@ -78,6 +79,23 @@ TEST_CASE("bad input: numbers out of range", "[unit][input]") {
   CHECK_THAT(errorOf(kGood, {}, {"solver.chebyshev_rho=-0.5"}), Contains("solver.chebyshev_rho: must be non-negative"));
   CHECK_THAT(errorOf(kGood, {}, {"solver.chebyshev_rho=1"}), Contains("solver.chebyshev_rho: must be below 1"));
   CHECK_THAT(errorOf(kGood, {}, {"sheet.grid.resolution=[1,5]"}), Contains("sheet.grid.resolution[0]"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.material.collision_thickness=-1e-3"}),
+             Contains("sheet.material.collision_thickness: must be non-negative"));
+}
+
+TEST_CASE("scene: collision_thickness 0 asks for the default, as Material's 0 does", "[unit][input]") {
+  const char* text = R"({"sheet": {"grid": {"size": [0.1, 0.1], "resolution": [5, 5]},
+                                   "systems": ["stretch", "bend", "self_collision"]}})";
+  test::TempDir dir;
+  const auto file = dir.write("scene.json", text);
+  const Scene zero = loadScene(file, {"sheet.material.collision_thickness=0"});
+  CHECK(zero.sheet.material.collisionThickness == 0.0f);
+  World world;
+  buildWorld(zero, world);
+  const SheetRecord& sheet = world.state().sheets[0];
+  CHECK(sheet.material.collisionThickness > 0.0f);
+  CHECK(sheet.material.collisionThickness == 0.25f * sheet.meanEdgeLength);  // the world's default
+  CHECK(loadScene(file, {"sheet.material.collision_thickness=0.01"}).sheet.material.collisionThickness == 0.01f);
 }
 
 TEST_CASE("bad input: pins, boxes, methods and systems", "[unit][input]") {
