@@ -2,6 +2,8 @@
 // scenes, and the checks themselves.
 #include <catch2/catch.hpp>
 
+#include <cstdlib>
+
 #include "test_support.hpp"
 #include "tools/stress.hpp"
 
@@ -27,11 +29,17 @@ TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too 
           "failure names its seed)",
           "[stress][random]") {
   RunOptions options;
+  // .ci/run's ASan + UBSan pass runs the first CREASE_RANDOM_SCENES of them: the plain build ran
+  // all 200 just before (34 s), and 200 took 430 s under ASan.
+  const char* count = std::getenv("CREASE_RANDOM_SCENES");
+  const uint64_t seeds = count ? std::strtoull(count, nullptr, 10) : 200;
+  REQUIRE(seeds >= 1);
+  REQUIRE(seeds <= 200);
   // With adaptive substeps, seeds 7, 64, 75 and 129 gained energy before raised steps in
   // scenes no driver moves were bounded (README "Adaptive substeps").
   enum Mode { kDefault, kAdaptive, kNoCap };
   for (const Mode mode : {kDefault, kAdaptive, kNoCap})
-    for (uint64_t seed = 1; seed <= 200; ++seed) {
+    for (uint64_t seed = 1; seed <= seeds; ++seed) {
       const std::string text = randomSceneJson(seed, mode == kAdaptive ? kStressSubstepFactor : 1, mode != kNoCap);
       const StressOutcome outcome =
           runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
