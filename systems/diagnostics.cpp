@@ -52,7 +52,12 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     if (!mine(a)) continue;
     const double len = (ps.position[a].cast<double>() - ps.position[b].cast<double>()).norm();
     const double strain = len / double(w.edges.restLength[e]) - 1.0;
-    m.maxEdgeStrain = std::max(m.maxEdgeStrain, std::abs(strain));
+    if (std::abs(strain) > m.maxEdgeStrain) {
+      m.maxEdgeStrain = std::abs(strain);
+      m.mostStrainedEdgeStrain = strain;
+      const auto caller = [&](uint32_t i) { return sheet.originalOf.empty() ? i - begin : sheet.originalOf[i - begin]; };
+      m.mostStrainedEdge = {caller(a), caller(b)};
+    }
     sumSquares += strain * strain;
     if (w.edges.compliant() && w.edges.compliance[e] > 0)
       stretchEnergy += 0.5 * std::pow(len - double(w.edges.restLength[e]), 2) / double(w.edges.compliance[e]);

@@ -96,6 +96,13 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     if (options.writeObj || options.pngEvery > 0) fs::create_directories(*options.out / "frames");
   }
 
+  std::vector<Vec3> rest;
+  std::string trace;
+  if (options.writeTrace) {
+    rest.resize(positions.size());
+    world.copyRestPositions(sheet, rest);
+    trace = std::string(kTraceColumns) + "\n";
+  }
   std::vector<Image> strip;
   size_t nextPanel = 0;
   std::vector<double> stepMs, selfMs;
@@ -122,13 +129,29 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     }
     // Diagnostics that feed the metrics only: outside the timed region.
     if (scene.foldLine) maxFold = std::max(maxFold, world.foldAngleDeg(sheet, *scene.foldLine));
-    m.maxSelfIntersections = std::max(m.maxSelfIntersections, world.selfIntersections(sheet));
+    const int64_t selfIntersectionsNow = world.selfIntersections(sheet);
+    m.maxSelfIntersections = std::max(m.maxSelfIntersections, selfIntersectionsNow);
     const SheetMeasures now = world.measure(sheet);
     m.maxMechanicalEnergyGain = std::max(m.maxMechanicalEnergyGain, now.kineticEnergy + now.potentialEnergy -
                                                                       start.kineticEnergy - start.potentialEnergy);
     m.maxKineticEnergy = std::max(m.maxKineticEnergy, now.kineticEnergy);
     m.peakEdgeStrain = std::max(m.peakEdgeStrain, now.maxEdgeStrain);
     m.maxBoxPenetration = std::max(m.maxBoxPenetration, now.boxPenetration);
+    if (options.writeTrace) {
+      const StepProfile& p = world.lastStepProfile();
+      const auto [a, b] = now.mostStrainedEdge;
+      const bool any = now.maxEdgeStrain > 0;  // the sheet may have no edge
+      const Vec3 mid = any ? Vec3{0.5f * (rest[a].x + rest[b].x), 0.5f * (rest[a].y + rest[b].y), 0.5f * (rest[a].z + rest[b].z)}
+                           : Vec3{};
+      char row[512];
+      std::snprintf(row, sizeof row, "%lld,%.9g,%.6g,%d,%.9g,%.9g,%.9g,%u,%u,%.9g,%.9g,%.9g,%.9g,%lld,%.9g,%lld\n",
+                    static_cast<long long>(k + 1), world.time(), stepMs.back(), p.substeps, now.kineticEnergy,
+                    now.kineticEnergy + now.potentialEnergy - start.kineticEnergy - start.potentialEnergy,
+                    now.maxEdgeStrain, a, b, now.mostStrainedEdgeStrain, mid.x, mid.y, mid.z,
+                    static_cast<long long>(selfIntersectionsNow), now.boxPenetration,
+                    static_cast<long long>(p.strainCapPasses));
+      trace += row;
+    }
     if (options.writeObj) {
       world.copyPositions(sheet, positions);
       char name[32];
@@ -182,6 +205,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     }
     if (!strip.empty() && !writePng(*options.out / "strip.png", strip))
       throw SceneError((*options.out / "strip.png").string() + ": cannot write");
+    if (options.writeTrace) writeFileAtomically(*options.out / "trace.csv", trace);
     writeFileAtomically(*options.out / "metrics.json", metricsToJson(m));
   }
   return m;

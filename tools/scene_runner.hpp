@@ -15,6 +15,7 @@ struct RunOptions {
   int threads = 1;                       // 0 = every hardware thread
   std::optional<std::filesystem::path> out;  // where metrics.json (and frames, picture) go
   bool writeObj = false;                 // a frame per step under out/frames
+  bool writeTrace = false;               // out/trace.csv: a row per step (kTraceColumns)
   bool writePng = false;                 // out/final.png
   int64_t pngEvery = 0;                  // also out/frames/frame_NNNNN.png every this many steps (0: none)
   std::vector<double> pngAt;             // times (s) pictured side by side in out/strip.png
@@ -57,6 +58,13 @@ struct Metrics {
 Metrics runScene(const Scene& scene, const RunOptions& options);
 
 std::string metricsToJson(const Metrics& m);
+
+// trace.csv's header: per step, its time and cost, the energies, the most strained edge (its
+// particles in the mesh's order, its signed strain and its rest midpoint), self-intersecting
+// triangle pairs, the deepest box penetration and the strain cap's passes.
+inline constexpr const char* kTraceColumns =
+    "step,time_s,ms,substeps,kinetic_energy_j,mechanical_energy_gain_j,max_edge_strain,edge_a,edge_b,edge_strain,"
+    "edge_rest_x,edge_rest_y,edge_rest_z,self_intersections,box_penetration_m,strain_cap_passes";
 std::string hashToHex(uint64_t h);
 
 }  // namespace crease

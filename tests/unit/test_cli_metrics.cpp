@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "test_support.hpp"
 
@@ -46,4 +47,45 @@ TEST_CASE("command line: --png-every writes a numbered series and --png-at a str
     CHECK(m.contains(key));
   }
   CHECK(m["plastic_stencils"].is_number_integer());
+}
+
+TEST_CASE("command line: --trace writes a row per step that agrees with the metrics", "[unit][cli]") {
+  // The L shape: at its 2 x 20 the edge most strained at the end is compressed, on the bottom
+  // edge below the arm's root (README "Inner corners").
+  test::TempDir dir;
+  REQUIRE(test::runCli("run " + test::scenePath("stress/lshape.json").string() + " --quiet --trace --out " +
+                       dir.path.string()) == 0);
+  std::ifstream metricsFile(dir.path / "metrics.json");
+  const nlohmann::json m = nlohmann::json::parse(metricsFile);
+  std::ifstream in(dir.path / "trace.csv");
+  std::string line;
+  REQUIRE(std::getline(in, line));
+  CHECK(line == kTraceColumns);
+  std::vector<std::vector<double>> rows;
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
+    REQUIRE(row.size() == 16);
+    rows.push_back(row);
+  }
+  REQUIRE(rows.size() == m["steps"].get<size_t>());
+  double peak = 0;
+  for (size_t k = 0; k < rows.size(); ++k) {
+    const std::vector<double>& r = rows[k];
+    CHECK(r[0] == double(k + 1));
+    CHECK(r[3] == 2);                                   // substeps
+    CHECK(std::abs(r[9]) == Approx(r[6]));              // the edge has the step's max strain
+    CHECK(r[7] != r[8]);
+    CHECK(r[13] == 0);                                  // no triangle pair intersects
+    peak = std::max(peak, r[6]);
+  }
+  CHECK(peak == Approx(m["peak_edge_strain"].get<double>()));
+  const std::vector<double>& last = rows.back();
+  CHECK(last[1] == Approx(2.0).margin(0.01));           // the scene's 2 s
+  CHECK(last[6] == Approx(m["max_edge_strain"].get<double>()));
+  CHECK(last[9] < -0.05);                               // compressed
+  CHECK(last[12] < 1e-3);                               // rest z: the bottom edge
+  CHECK(last[10] > 0.05);                               // rest x: below the arm's root at 0.1 m
+  CHECK(last[10] < 0.12);
 }

@@ -131,6 +131,21 @@ TEST_CASE("world: a badly ordered mesh is renumbered for locality and the API ke
   std::vector<Vec3> rest(n);
   b.copyRestPositions(ib, rest);
   for (uint32_t k = 0; k < n; ++k) CHECK(rest[k].x == scrambled.positions[k].x);
+  // measure() names its most strained edge in the caller's numbering too.
+  const auto strainOf = [&](uint32_t i, uint32_t j) {
+    const auto length = [](const Vec3& p, const Vec3& q) { return std::hypot(double(p.x) - q.x, double(p.y) - q.y, double(p.z) - q.z); };
+    return length(xb[i], xb[j]) / length(rest[i], rest[j]) - 1.0;
+  };
+  double most = 0;
+  for (const auto& t : scrambled.triangles)
+    for (int k = 0; k < 3; ++k) most = std::max(most, std::abs(strainOf(t[k], t[(k + 1) % 3])));
+  const SheetMeasures measured = b.measure(ib);
+  const auto [e0, e1] = measured.mostStrainedEdge;
+  INFO("most strained edge " << e0 << "-" << e1 << ": " << measured.mostStrainedEdgeStrain << ", max " << most);
+  REQUIRE(most > 1e-5);  // the sheet hangs: some edge is strained
+  CHECK(measured.maxEdgeStrain == Approx(most).epsilon(1e-3));
+  CHECK(std::abs(measured.mostStrainedEdgeStrain) == Approx(measured.maxEdgeStrain));
+  CHECK(strainOf(e0, e1) == Approx(measured.mostStrainedEdgeStrain).epsilon(1e-3));
 }
 
 TEST_CASE("world: a non-finite step sets the health flag, later steps are refused, a restore clears it",

@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> overrides;
   int threads = 1;
   size_t maxParticles = crease::kDefaultMaxParticles;
-  bool obj = false, png = false, quiet = false;
+  bool obj = false, png = false, trace = false, quiet = false;
   int64_t pngEvery = 0;
   std::vector<double> pngAt;
 
@@ -48,6 +48,7 @@ int main(int argc, char** argv) {
   run->add_option("--out", outDir, "output directory (default out/<scene name>)");
   run->add_option("--threads", threads, "worker threads (0 = all hardware threads)")->check(CLI::Range(0, 4096));
   run->add_flag("--obj", obj, "write every step as DIR/frames/frame_NNNNN.obj");
+  run->add_flag("--trace", trace, "write a row per step (energies, the most strained edge, ...) to DIR/trace.csv");
   run->add_flag("--png", png, "write a picture of the final state as DIR/final.png");
   run->add_option("--png-every", pngEvery, "also write a picture every N steps as DIR/frames/frame_NNNNN.png")
       ->check(CLI::Range(int64_t(1), int64_t(1) << 40));
@@ -101,6 +102,7 @@ int main(int argc, char** argv) {
     options.threads = threads;
     options.out = outDir.empty() ? std::filesystem::path("out") / scene.name : std::filesystem::path(outDir);
     options.writeObj = obj;
+    options.writeTrace = trace;
     options.writePng = png;
     options.pngEvery = pngEvery;
     for (double t : pngAt)

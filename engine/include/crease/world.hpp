@@ -136,6 +136,10 @@ struct WorldInfo {
 // Diagnostics of the current state (DESIGN 3.2); evaluated on demand, never inside step().
 struct SheetMeasures {
   double maxEdgeStrain = 0;    // max |L'/L - 1|
+  // The edge that has it (its particles, in the caller's order) and its L'/L - 1 (signed:
+  // under 0 is compressed).
+  std::array<uint32_t, 2> mostStrainedEdge{};
+  double mostStrainedEdgeStrain = 0;
   double rmsEdgeStrain = 0;    // root mean square of L'/L - 1: the stretch constraints' residual
   double bendingEnergy = 0;    // J
   double kineticEnergy = 0;    // J
