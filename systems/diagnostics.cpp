@@ -45,6 +45,7 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
       }
     }
   }
+  const auto callerIndex = [&](uint32_t i) { return sheet.originalOf.empty() ? i - begin : sheet.originalOf[i - begin]; };
   double sumSquares = 0, stretchEnergy = 0;
   size_t edges = 0;
   for (size_t e = 0; e < w.edges.size(); ++e) {
@@ -55,8 +56,7 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     if (std::abs(strain) > m.maxEdgeStrain) {
       m.maxEdgeStrain = std::abs(strain);
       m.mostStrainedEdgeStrain = strain;
-      const auto caller = [&](uint32_t i) { return sheet.originalOf.empty() ? i - begin : sheet.originalOf[i - begin]; };
-      m.mostStrainedEdge = {caller(a), caller(b)};
+      m.mostStrainedEdge = {callerIndex(a), callerIndex(b)};
     }
     sumSquares += strain * strain;
     if (w.edges.compliant() && w.edges.compliance[e] > 0)

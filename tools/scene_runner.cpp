@@ -115,12 +115,13 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     const Status s = world.step(scene.dt);
     const auto t1 = std::chrono::steady_clock::now();
     stepMs.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-    selfMs.push_back(world.lastStepProfile().selfCollisionMs);
-    m.meanSubsteps += world.lastStepProfile().substeps;
-    m.maxSubsteps = std::max(m.maxSubsteps, world.lastStepProfile().substeps);
-    m.substepRetries += world.lastStepProfile().retries;
-    m.energyBoundedSteps += world.lastStepProfile().energyBounded;
-    m.strainCapPasses += world.lastStepProfile().strainCapPasses;
+    const StepProfile profile = world.lastStepProfile();
+    selfMs.push_back(profile.selfCollisionMs);
+    m.meanSubsteps += profile.substeps;
+    m.maxSubsteps = std::max(m.maxSubsteps, profile.substeps);
+    m.substepRetries += profile.retries;
+    m.energyBoundedSteps += profile.energyBounded;
+    m.strainCapPasses += profile.strainCapPasses;
     m.steps = k + 1;
     if (!s.ok()) {
       m.finite = false;
@@ -132,24 +133,20 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     const int64_t selfIntersectionsNow = world.selfIntersections(sheet);
     m.maxSelfIntersections = std::max(m.maxSelfIntersections, selfIntersectionsNow);
     const SheetMeasures now = world.measure(sheet);
-    m.maxMechanicalEnergyGain = std::max(m.maxMechanicalEnergyGain, now.kineticEnergy + now.potentialEnergy -
-                                                                      start.kineticEnergy - start.potentialEnergy);
+    const double gain = now.kineticEnergy + now.potentialEnergy - start.kineticEnergy - start.potentialEnergy;
+    m.maxMechanicalEnergyGain = std::max(m.maxMechanicalEnergyGain, gain);
     m.maxKineticEnergy = std::max(m.maxKineticEnergy, now.kineticEnergy);
     m.peakEdgeStrain = std::max(m.peakEdgeStrain, now.maxEdgeStrain);
     m.maxBoxPenetration = std::max(m.maxBoxPenetration, now.boxPenetration);
     if (options.writeTrace) {
-      const StepProfile& p = world.lastStepProfile();
-      const auto [a, b] = now.mostStrainedEdge;
-      const bool any = now.maxEdgeStrain > 0;  // the sheet may have no edge
-      const Vec3 mid = any ? Vec3{0.5f * (rest[a].x + rest[b].x), 0.5f * (rest[a].y + rest[b].y), 0.5f * (rest[a].z + rest[b].z)}
-                           : Vec3{};
+      const auto [a, b] = now.mostStrainedEdge;  // {0, 0} when no edge is strained at all
+      const Vec3 ra = rest[a], rb = rest[b];
       char row[512];
       std::snprintf(row, sizeof row, "%lld,%.9g,%.6g,%d,%.9g,%.9g,%.9g,%u,%u,%.9g,%.9g,%.9g,%.9g,%lld,%.9g,%lld\n",
-                    static_cast<long long>(k + 1), world.time(), stepMs.back(), p.substeps, now.kineticEnergy,
-                    now.kineticEnergy + now.potentialEnergy - start.kineticEnergy - start.potentialEnergy,
-                    now.maxEdgeStrain, a, b, now.mostStrainedEdgeStrain, mid.x, mid.y, mid.z,
-                    static_cast<long long>(selfIntersectionsNow), now.boxPenetration,
-                    static_cast<long long>(p.strainCapPasses));
+                    static_cast<long long>(k + 1), world.time(), stepMs.back(), profile.substeps, now.kineticEnergy,
+                    gain, now.maxEdgeStrain, a, b, now.mostStrainedEdgeStrain, 0.5 * (ra.x + rb.x),
+                    0.5 * (ra.y + rb.y), 0.5 * (ra.z + rb.z), static_cast<long long>(selfIntersectionsNow),
+                    now.boxPenetration, static_cast<long long>(profile.strainCapPasses));
       trace += row;
     }
     if (options.writeObj) {

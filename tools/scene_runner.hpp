@@ -15,7 +15,7 @@ struct RunOptions {
   int threads = 1;                       // 0 = every hardware thread
   std::optional<std::filesystem::path> out;  // where metrics.json (and frames, picture) go
   bool writeObj = false;                 // a frame per step under out/frames
-  bool writeTrace = false;               // out/trace.csv: a row per step (kTraceColumns)
+  bool writeTrace = false;               // out/trace.csv: a row per finite step (kTraceColumns)
   bool writePng = false;                 // out/final.png
   int64_t pngEvery = 0;                  // also out/frames/frame_NNNNN.png every this many steps (0: none)
   std::vector<double> pngAt;             // times (s) pictured side by side in out/strip.png

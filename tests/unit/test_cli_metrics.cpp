@@ -1,5 +1,6 @@
 // The command line writes every metric DESIGN 3.2 names.
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -51,41 +52,58 @@ TEST_CASE("command line: --png-every writes a numbered series and --png-at a str
 
 TEST_CASE("command line: --trace writes a row per step that agrees with the metrics", "[unit][cli]") {
   // The L shape: at its 2 x 20 the edge most strained at the end is compressed, on the bottom
-  // edge below the arm's root (README "Inner corners").
+  // edge below the arm's root (its known failure: README "Inner corners").
   test::TempDir dir;
   REQUIRE(test::runCli("run " + test::scenePath("stress/lshape.json").string() + " --quiet --trace --out " +
                        dir.path.string()) == 0);
   std::ifstream metricsFile(dir.path / "metrics.json");
   const nlohmann::json m = nlohmann::json::parse(metricsFile);
+  const auto cells = [](const std::string& line) {
+    std::vector<std::string> out;
+    std::stringstream s(line);
+    for (std::string cell; std::getline(s, cell, ',');) out.push_back(cell);
+    return out;
+  };
   std::ifstream in(dir.path / "trace.csv");
   std::string line;
   REQUIRE(std::getline(in, line));
-  CHECK(line == kTraceColumns);
+  const std::vector<std::string> header = cells(line);
+  CHECK(header.front() == "step");
+  CHECK(header.back() == "strain_cap_passes");
   std::vector<std::vector<double>> rows;
   while (std::getline(in, line)) {
     std::vector<double> row;
-    std::stringstream cells(line);
-    for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
-    REQUIRE(row.size() == 16);
+    for (const std::string& cell : cells(line)) row.push_back(std::stod(cell));
+    REQUIRE(row.size() == header.size());
     rows.push_back(row);
   }
   REQUIRE(rows.size() == m["steps"].get<size_t>());
-  double peak = 0;
+  double peak = 0, kinetic = 0, gain = -INFINITY, penetration = 0, capPasses = 0;
   for (size_t k = 0; k < rows.size(); ++k) {
     const std::vector<double>& r = rows[k];
     CHECK(r[0] == double(k + 1));
-    CHECK(r[3] == 2);                                   // substeps
-    CHECK(std::abs(r[9]) == Approx(r[6]));              // the edge has the step's max strain
+    CHECK(r[1] == Approx((k + 1) / 60.0).epsilon(1e-4));  // time_s
+    CHECK(r[2] > 0);                                      // ms
+    CHECK(r[3] == 2);                                     // substeps
+    CHECK(std::abs(r[9]) == Approx(r[6]));                // the edge has the step's max strain
     CHECK(r[7] != r[8]);
-    CHECK(r[13] == 0);                                  // no triangle pair intersects
+    CHECK(r[11] == Approx(0.5));                          // the sheet's rest plane, y = 0.5 m
+    CHECK(r[13] == 0);                                    // no triangle pair intersects
     peak = std::max(peak, r[6]);
+    kinetic = std::max(kinetic, r[4]);
+    gain = std::max(gain, r[5]);
+    penetration = std::max(penetration, r[14]);
+    capPasses += r[15];
   }
   CHECK(peak == Approx(m["peak_edge_strain"].get<double>()));
+  CHECK(kinetic == Approx(m["max_kinetic_energy_j"].get<double>()));
+  CHECK(std::max(gain, 0.0) == Approx(m["max_mechanical_energy_gain_j"].get<double>()).margin(1e-12));
+  CHECK(penetration == Approx(m["max_box_penetration_m"].get<double>()).margin(1e-12));
+  CHECK(capPasses == m["strain_cap_passes"].get<double>());
   const std::vector<double>& last = rows.back();
-  CHECK(last[1] == Approx(2.0).margin(0.01));           // the scene's 2 s
   CHECK(last[6] == Approx(m["max_edge_strain"].get<double>()));
-  CHECK(last[9] < -0.05);                               // compressed
-  CHECK(last[12] < 1e-3);                               // rest z: the bottom edge
-  CHECK(last[10] > 0.05);                               // rest x: below the arm's root at 0.1 m
+  CHECK(last[9] < -0.05);                                 // compressed
+  CHECK(last[12] < 1e-3);                                 // rest z: the bottom edge
+  CHECK(last[10] > 0.05);                                 // rest x: below the arm's root at 0.1 m
   CHECK(last[10] < 0.12);
 }

@@ -136,8 +136,8 @@ struct WorldInfo {
 // Diagnostics of the current state (DESIGN 3.2); evaluated on demand, never inside step().
 struct SheetMeasures {
   double maxEdgeStrain = 0;    // max |L'/L - 1|
-  // The edge that has it (its particles, in the caller's order) and its L'/L - 1 (signed:
-  // under 0 is compressed).
+  // The edge that has it (its particles, in the caller's order; {0, 0} if no edge is strained)
+  // and its L'/L - 1 (signed: under 0 is compressed).
   std::array<uint32_t, 2> mostStrainedEdge{};
   double mostStrainedEdgeStrain = 0;
   double rmsEdgeStrain = 0;    // root mean square of L'/L - 1: the stretch constraints' residual
