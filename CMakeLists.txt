@@ -49,7 +49,6 @@ add_library(crease_engine
   engine/src/grid.cpp
   systems/colouring_system.cpp
   systems/tether_system.cpp
-  systems/coarse_correction_system.cpp
   systems/jacobi_system.cpp
   systems/plasticity_system.cpp
   systems/self_collision_system.cpp

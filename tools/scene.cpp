@@ -390,7 +390,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
   if (root.has("solver")) {
     const Field s = root["solver"];
     s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "max_substep_factor",
-              "strain_limit", "strain_cap", "chebyshev_rho", "coarse_correction"});
+              "strain_limit", "strain_cap", "chebyshev_rho"});
     if (s.has("relaxation")) {
       const double omega = s["relaxation"].positive();
       if (omega >= 2) s["relaxation"].fail("must be below 2");
@@ -399,10 +399,6 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     if (s.has("vectorize")) {
       if (!s["vectorize"].value.is_boolean()) s["vectorize"].fail("must be true or false");
       scene.solver.vectorize = s["vectorize"].value.get<bool>();
-    }
-    if (s.has("coarse_correction")) {
-      if (!s["coarse_correction"].value.is_boolean()) s["coarse_correction"].fail("must be true or false");
-      scene.solver.coarseCorrection = s["coarse_correction"].value.get<bool>();
     }
     if (s.has("dt")) scene.dt = float(s["dt"].positive());
     if (s.has("substeps")) scene.solver.substeps = int(s["substeps"].integer(1, 100000));

@@ -294,9 +294,7 @@ Status World::setSolver(const SolverSettings& s) {
   if (!(std::isfinite(s.strainLimit) && s.strainLimit > 0)) return invalid("solver strain_limit must be positive and finite");
   if (!(s.strainCap >= 0 && s.strainCap < 1)) return invalid("solver strain_cap must be in [0, 1)");
   if (!(s.chebyshevRho >= 0 && s.chebyshevRho < 1)) return invalid("solver chebyshev_rho must be in [0, 1)");
-  if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize ||
-      s.coarseCorrection != state_->solver.coarseCorrection)
-    state_->needsBake = true;
+  if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
   if (s.chebyshevRho == 0) {  // its history is scratch: let it go
     state_->chebyshevPositions = {};
     state_->chebyshevLambda = {};
@@ -834,25 +832,6 @@ void bake(WorldState& w) {
     if ((s.systems & kSystemStretch) && s.material.stretchCompliance == 0)
       tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount, s.triangles});
   buildTethers(w.particles, w.pinned, tethered, w.tethers);
-  // Coarse grids for the same sheets (the flat ones), with their edges in the store's new order.
-  w.coarseGrids.clear();
-  if (w.solver.coarseCorrection) {
-    for (const SheetRecord& s : w.sheets)
-      if ((s.systems & kSystemStretch) && s.material.stretchCompliance == 0)
-        if (CoarseGrid g = buildCoarseGrid(w.particles, s.particleBegin, s.particleBegin + s.particleCount,
-                                           s.meanEdgeLength, 0.5f * s.material.collisionThickness);
-            g.nodes > 0)
-          w.coarseGrids.push_back(std::move(g));
-    for (uint32_t e = 0, k = 0; e < w.edges.size() && !w.coarseGrids.empty(); ++e) {
-      const uint32_t a = w.edges.particles[e][0];
-      if (a < w.coarseGrids[k].begin || a >= w.coarseGrids[k].end)
-        k = uint32_t(std::find_if(w.coarseGrids.begin(), w.coarseGrids.end(),
-                                  [&](const CoarseGrid& g) { return a >= g.begin && a < g.end; }) -
-                     w.coarseGrids.begin());
-      if (k < w.coarseGrids.size()) w.coarseGrids[k].edges.push_back(e);
-      else k = 0;
-    }
-  }
   w.useAvx2 = w.solver.vectorize && cpuHasAvx2();
   w.strainCap = {};  // its adjacency names the old edge order
   w.needsBake = false;
@@ -1426,14 +1405,6 @@ static void substep(WorldState& w, float h) {
   // complete, and the multipliers, though summed, never feed back).
   const float complianceScale = w.solver.method == SolverMethod::kPbd ? 0.0f : invH2;
   Chebyshev chebyshev(w);
-  // The coarse correction (SolverSettings::coarseCorrection) runs in the middle iteration (the
-  // first of two), after its constraints and before its contacts.
-  const int coarseAt = (w.solver.iterations - 1) / 2;
-  const auto coarseCorrection = [&](int it) {
-    if (it == coarseAt)
-      for (const CoarseGrid& g : w.coarseGrids)
-        applyCoarseCorrection(ps, w.edges, g, w.contacts, w.selfContacts, w.coarseScratch);
-  };
   for (int it = 0; it < w.solver.iterations; ++it) {
     chebyshev.iterate(it);
     solveAllTethers(w);
@@ -1444,7 +1415,6 @@ static void substep(WorldState& w, float h) {
       forRange(w, ps.size(), [&](size_t b, size_t e) { jacobiApply(ps, w.stretchAdjacency, delta, b, e, omega); });
       forRange(w, w.stencils.size(), [&](size_t b, size_t e) { jacobiBendCorrections(w.stencils, ps, b, e, invH2, delta); });
       forRange(w, ps.size(), [&](size_t b, size_t e) { jacobiApply(ps, w.bendAdjacency, delta, b, e, omega); });
-      coarseCorrection(it);
       if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
       if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
       continue;
@@ -1465,7 +1435,6 @@ static void substep(WorldState& w, float h) {
     });
     if (const SweepRanges& r = w.stretchSweep; r.hasLate)  // slivers' edges (bake)
       solveStretch(w.edges, ps, r.start[r.lateRange()], r.start[r.lateRange() + 1], complianceScale);
-    coarseCorrection(it);
     if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
     if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
   }

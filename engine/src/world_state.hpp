@@ -16,7 +16,6 @@
 #include "ecs/stencil_store.hpp"
 #include "ecs/tether_store.hpp"
 #include "systems/box_collision_system.hpp"
-#include "systems/coarse_correction_system.hpp"
 #include "systems/colouring_system.hpp"
 #include "systems/jacobi_system.hpp"
 #include "systems/kinematics_system.hpp"
@@ -115,8 +114,6 @@ class WorldState {
   EdgeStore edges;
   StencilStore stencils;
   TetherStore tethers;          // long-range attachments, rebuilt by the bake
-  std::vector<CoarseGrid> coarseGrids;  // SolverSettings::coarseCorrection's, rebuilt by the bake
-  CoarseScratch coarseScratch;
   std::vector<uint8_t> pinned;  // 1 = never written by the solver (takes no colour slot)
 
   std::vector<SheetRecord> sheets;

@@ -52,12 +52,10 @@ TEST_CASE("hang: an L's arm hangs from its inner corner, stretched little and ga
 }
 
 TEST_CASE("hang: with Chebyshev acceleration the L's arm ends under 5% strained at 2 x 20", "[physics][hang][solver]") {
-  // Without it (and without the coarse correction its scene turns on) the lower edge below the
-  // arm's root ends 7.6% compressed: the iterations do not carry the arm's weight round to the
-  // upright's pins.
-  const Metrics plain = test::runSceneFile("stress/lshape.json", {"solver.coarse_correction=false"});
-  const Metrics accelerated =
-      test::runSceneFile("stress/lshape.json", {"solver.coarse_correction=false", "solver.chebyshev_rho=0.85"});
+  // Without it the lower edge below the arm's root ends 7.6% compressed: the iterations do not
+  // carry the arm's weight round to the upright's pins.
+  const Metrics plain = test::runSceneFile("stress/lshape.json");
+  const Metrics accelerated = test::runSceneFile("stress/lshape.json", {"solver.chebyshev_rho=0.85"});
   CHECK(plain.maxEdgeStrain > 0.05);
   CHECK(accelerated.maxEdgeStrain < 0.05);
   CHECK(accelerated.peakEdgeStrain < plain.peakEdgeStrain);

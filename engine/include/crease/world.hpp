@@ -92,15 +92,6 @@ struct SolverSettings {
   // Costs two copies of the particles' and multipliers' state a substep and a pass over them
   // an iteration.
   float chebyshevRho = 0.0f;         // in [0, 1); 0 skips it
-  // Coarse correction (README "Coarse correction"), off unless set: once a substep, in the
-  // middle iteration, every flat sheet whose stretch is on and inextensible moves by a smooth
-  // field (bilinear over a grid of at most 9 x 9 nodes on its rest plane) that takes one damped
-  // Gauss-Newton step towards its edges' rest lengths, leaving pinned, driven and contacting
-  // particles where they are. It converges what Gauss-Seidel carries slowly: a load a whole
-  // region bears in its plane (the stress suite's L). It knows nothing of bending, so it is not
-  // on by default: a folded sheet keeps less of its fold (README). Costs a pass over the sheet's
-  // edges and particles and a dense factorisation of at most 243 unknowns a substep.
-  bool coarseCorrection = false;
 };
 
 struct SheetDesc {
