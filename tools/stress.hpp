@@ -63,14 +63,11 @@ struct StressOutcome {
 
 // The most adaptive substeps the stress tools allow, as a multiple of a scene's own.
 constexpr int kStressSubstepFactor = 16;
-// The spectral radius the stress tools' Chebyshev acceleration assumes (README "Chebyshev
-// acceleration": the L shape's row passes from 0.8 to 0.9).
-constexpr double kStressChebyshevRho = 0.85;
 
 // Runs a scene (with `method` as its solver method unless empty; "METHOD+adaptive" also
 // turns on adaptive substeps, up to kStressSubstepFactor times the scene's, "METHOD+nocap"
-// turns the strain cap off, and "METHOD+chebyshev" turns on Chebyshev acceleration at
-// kStressChebyshevRho) and checks it.
+// turns the strain cap off, and "METHOD+nochebyshev" turns Chebyshev acceleration off) and
+// checks it.
 StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
                         const StressLimits& limits, const RunOptions& options);
 StressOutcome runStress(const Scene& scene, const StressLimits& limits, const RunOptions& options);
@@ -78,7 +75,7 @@ StressOutcome runStress(const Scene& scene, const StressLimits& limits, const Ru
 // A random scene (sheet, material, pins, boxes, handles, solver) within the valid ranges,
 // the same for the same seed on every machine, as scene JSON; a substepFactor over 1 turns
 // on adaptive substeps, up to that many times the scene's own; strainCap false turns the
-// strain cap off; a chebyshevRho over 0 turns on Chebyshev acceleration.
-std::string randomSceneJson(uint64_t seed, int substepFactor = 1, bool strainCap = true, double chebyshevRho = 0);
+// strain cap off; chebyshev false turns Chebyshev acceleration off.
+std::string randomSceneJson(uint64_t seed, int substepFactor = 1, bool strainCap = true, bool chebyshev = true);
 
 }  // namespace crease

@@ -15,12 +15,12 @@ int main(int argc, char** argv) {
   std::vector<std::string> methods{"colored-gs"};
   int threads = 1, randomCount = 0;
   uint64_t seed = 1;
-  bool adaptive = false, nocap = false, chebyshev = false;
+  bool adaptive = false, nocap = false, nochebyshev = false;
   app.add_option("--suite", suite, "the suite file");
   app.add_option("--methods", methods,
                  "solver methods, one column each (the first is the one that must pass); METHOD+adaptive adds "
-                 "adaptive substeps (up to 16x), METHOD+nocap turns the strain cap off, METHOD+chebyshev turns on "
-                 "Chebyshev acceleration (rho 0.85)")
+                 "adaptive substeps (up to 16x), METHOD+nocap turns the strain cap off, METHOD+nochebyshev turns "
+                 "Chebyshev acceleration off")
       ->delimiter(',');
   app.add_option("--table", table, "write the markdown table here");
   app.add_option("--threads", threads, "worker threads")->check(CLI::Range(0, 4096));
@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "the first random scene's seed");
   app.add_flag("--adaptive", adaptive, "random scenes with adaptive substeps on (up to 16x their own)");
   app.add_flag("--nocap", nocap, "random scenes with the strain cap off");
-  app.add_flag("--chebyshev", chebyshev, "random scenes with Chebyshev acceleration (rho 0.85)");
+  app.add_flag("--nochebyshev", nochebyshev, "random scenes without Chebyshev acceleration");
   CLI11_PARSE(app, argc, argv);
 
   crease::RunOptions options;
@@ -38,13 +38,13 @@ int main(int argc, char** argv) {
     if (randomCount > 0) {
       for (uint64_t s = seed; s < seed + uint64_t(randomCount); ++s) {
         const std::string text = crease::randomSceneJson(s, adaptive ? crease::kStressSubstepFactor : 1, !nocap,
-                                                         chebyshev ? crease::kStressChebyshevRho : 0);
+                                                         !nochebyshev);
         const auto outcome = crease::runStress(crease::parseScene(text, "random_" + std::to_string(s) + ".json"),
                                                crease::kSurvivalLimits, options);
         if (outcome.survival.empty()) continue;
         ok = false;
         std::cout << "random scene, seed " << s << " (replay: crease_stress --random 1 --seed " << s
-                  << (adaptive ? " --adaptive" : "") << (nocap ? " --nocap" : "") << (chebyshev ? " --chebyshev" : "") << "): " << crease::joinFailures(outcome.survival) << "\n"
+                  << (adaptive ? " --adaptive" : "") << (nocap ? " --nocap" : "") << (nochebyshev ? " --nochebyshev" : "") << "): " << crease::joinFailures(outcome.survival) << "\n"
                   << text << "\n";
       }
       std::cout << randomCount << " random scenes from seed " << seed << (ok ? ": all survive\n" : ": some failed\n");

@@ -1096,7 +1096,11 @@ static void saveStepStartEnergy(WorldState& w) {
 // its rigid motion, the velocity of its centre of mass and its spin (omega = I^-1 L), since
 // the snap is deformation and its momentum and angular momentum are conserved: a falling
 // sheet falls as fast. A held sheet's momentum is the pins', and all of its motion is scaled.
-// Where even no motion left would not do (the snap lifted the sheet), the scaled part stops.
+// Where even no motion left would not do (the snap lifted the sheet), the scaled part stops;
+// and if the sheet touched a box in the step, which can change its momentum, its rigid
+// motion is then scaled by what is left (a sheet landing flat on a floor at 8 substeps with
+// Chebyshev acceleration bounced off it, 3.8e-4 J above its start: random scene 31 with
+// adaptive substeps, under pbd).
 static void boundRaisedStepEnergy(WorldState& w) {
   ParticleStore& ps = w.particles;
   for (size_t k = 0; k < w.sheets.size(); ++k) {
@@ -1137,12 +1141,16 @@ static void boundRaisedStepEnergy(WorldState& w) {
     // only its centre's motion.
     const Eigen::FullPivLU<Eigen::Matrix3d> lu(inertia);
     const Vec3d omega = !held && lu.rank() == 3 ? Vec3d(lu.solve(spin)) : Vec3d::Zero();
-    const double deformation = kinetic - 0.5 * mass * velocity.squaredNorm() - 0.5 * omega.dot(spin);
+    const double rigidKinetic = 0.5 * mass * velocity.squaredNorm() + 0.5 * omega.dot(spin);
+    const double deformation = kinetic - rigidKinetic;
     const double scale = deformation > excess ? std::sqrt((deformation - excess) / deformation) : 0.0;
+    const double left = excess - deformation;  // over what stopping the deformation removes
+    const bool touchedBox = k < w.touchedBox.size() && w.touchedBox[k];
+    const double rigidScale = touchedBox && left > 0 ? (rigidKinetic > left ? std::sqrt((rigidKinetic - left) / rigidKinetic) : 0.0) : 1.0;
     for (uint32_t i = begin; i < end; ++i) {
       if (!(ps.inverseMass(i) > 0)) continue;
       const Vec3d rigid = velocity + omega.cross(ps.position[i].cast<double>() - centre);
-      ps.velocity[i] = (rigid + scale * (ps.velocity[i].cast<double>() - rigid)).cast<float>();
+      ps.velocity[i] = (rigidScale * rigid + scale * (ps.velocity[i].cast<double>() - rigid)).cast<float>();
     }
     w.profile.energyBounded = true;
   }
@@ -1153,6 +1161,7 @@ static int adaptiveStep(WorldState& w, float dt) {
   const int most = int(std::min<int64_t>(int64_t(solver.substeps) * solver.maxSubstepFactor, INT32_MAX));
   int n = std::clamp(w.substepsNow, solver.substeps, most);
   const auto take = [&] {
+    w.touchedBox.assign(w.sheets.size(), 0);
     for (int s = 0; s < n; ++s) substep(w, dt / float(n));
     return maxEdgeStrain(w);
   };
@@ -1378,12 +1387,15 @@ static void substep(WorldState& w, float h) {
   // 3. Collide.
   w.contacts.clear();
   if (!w.boxes.empty())
-    for (const SheetRecord& s : w.sheets)
-      if (s.systems & kSystemBoxCollision) {
-        findBoxContacts(ps, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
-                        s.material.collisionThickness, 0.5f * s.material.thickness, s.material.friction, w.contacts);
-        ++prof.boxCollisionPasses;
-      }
+    for (size_t k = 0; k < w.sheets.size(); ++k) {
+      const SheetRecord& s = w.sheets[k];
+      if (!(s.systems & kSystemBoxCollision)) continue;
+      const size_t before = w.contacts.size();
+      findBoxContacts(ps, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
+                      s.material.collisionThickness, 0.5f * s.material.thickness, s.material.friction, w.contacts);
+      if (w.contacts.size() > before && k < w.touchedBox.size()) w.touchedBox[k] = 1;
+      ++prof.boxCollisionPasses;
+    }
   prof.boxContacts = w.contacts.size();
   if (prof.boxCollisionPasses > 0) prof.boxCollisionMs += lap(clock);  // a skipped stage's time goes to the next
   w.selfContacts.clear();

@@ -136,6 +136,7 @@ class WorldState {
   StrainCapScratch strainCap;        // built the first time the cap passes again after a bake
   std::vector<std::byte> stepStart;   // the dynamic state at the step's start (adaptive substeps)
   std::vector<double> stepStartEnergy;  // J, each sheet's at the step's start (adaptive substeps' energy bound)
+  std::vector<uint8_t> touchedBox;      // 1: a box contact was found for the sheet in the step's try so far
   int threads = 1;
   size_t maxParticles = 4'000'000;
   double time = 0.0;

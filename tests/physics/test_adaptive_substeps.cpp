@@ -213,11 +213,15 @@ TEST_CASE("adaptive substeps: a handle moving in a step leaves it unbounded, one
   CHECK(released);
 }
 
-TEST_CASE("adaptive substeps: the energy bound keeps a free sheet's momentum and spin", "[physics][adaptive]") {
+TEST_CASE("adaptive substeps: the energy bound keeps a free sheet's momentum and spin unless a box pushed it",
+          "[physics][adaptive]") {
   // A free sheet dropped half over a ledge: its overhang swings down and strains the edges at
   // the ledge's rim, and raised steps that would gain energy are bounded. Against the same step
-  // at the same count without the bound, a bounded step has the same positions, less kinetic
-  // energy and the same momentum and angular momentum: only the deformation's motion is cut.
+  // at the same count without the bound, a bounded step has the same positions and less
+  // kinetic energy. Stopping the deformation's motion keeps the momentum and angular momentum;
+  // where that is not enough, the sheet touching the ledge (which can change its momentum) has
+  // its rigid motion scaled as a whole, both by one factor, and ends with no more kinetic and
+  // potential energy than the step began with.
   test::TempDir dir;
   const Scene scene = loadScene(dir.write("ledge.json", R"({
     "duration": 0.5,
@@ -231,17 +235,18 @@ TEST_CASE("adaptive substeps: the energy bound keeps a free sheet's momentum and
   SolverSettings fixed = scene.solver;
   fixed.maxSubstepFactor = 1;
   std::vector<std::byte> before(world.snapshotSize());
-  int bounded = 0;
-  const auto close = [](Vec3 a, Vec3 b, double scale) {
-    return std::abs(a.x - b.x) <= scale && std::abs(a.y - b.y) <= scale && std::abs(a.z - b.z) <= scale;
+  int kept = 0, scaled = 0;
+  const auto norm = [](Vec3 a) { return std::sqrt(double(a.x) * a.x + double(a.y) * a.y + double(a.z) * a.z); };
+  const auto close = [](Vec3 a, Vec3 b, double s, double tolerance) {
+    return std::abs(a.x - s * b.x) <= tolerance && std::abs(a.y - s * b.y) <= tolerance && std::abs(a.z - s * b.z) <= tolerance;
   };
   for (int64_t k = 0; k < scene.steps; ++k) {
     INFO("step " << k);
+    const SheetMeasures start = world.measure(sheet);
     REQUIRE(world.snapshot(before).ok());
     REQUIRE(world.step(scene.dt).ok());
     const StepProfile p = world.lastStepProfile();
     if (!p.energyBounded) continue;
-    ++bounded;
     fixed.substeps = p.substeps;
     REQUIRE(fresh.setSolver(fixed).ok());
     REQUIRE(fresh.restore(before).ok());
@@ -249,15 +254,23 @@ TEST_CASE("adaptive substeps: the energy bound keeps a free sheet's momentum and
     const SheetMeasures a = world.measure(sheet), b = fresh.measure(sheet);
     CHECK(world.stateHash() == fresh.stateHash());
     CHECK(a.kineticEnergy < b.kineticEnergy);
-    const double p0 = std::sqrt(double(b.momentum.x) * b.momentum.x + double(b.momentum.y) * b.momentum.y +
-                                double(b.momentum.z) * b.momentum.z);
-    const double l0 = std::sqrt(double(b.angularMomentum.x) * b.angularMomentum.x +
-                                double(b.angularMomentum.y) * b.angularMomentum.y +
-                                double(b.angularMomentum.z) * b.angularMomentum.z);
-    CHECK(close(a.momentum, b.momentum, 1e-5 * p0 + 1e-12));
-    CHECK(close(a.angularMomentum, b.angularMomentum, 1e-4 * l0 + 1e-14));
+    const double p0 = norm(b.momentum), l0 = norm(b.angularMomentum);
+    const double factor = norm(a.momentum) / p0;
+    CHECK(factor <= 1 + 1e-5);
+    CHECK(close(a.momentum, b.momentum, factor, 1e-5 * p0 + 1e-12));
+    CHECK(close(a.angularMomentum, b.angularMomentum, factor, 1e-4 * l0 + 1e-14));
+    if (factor > 1 - 1e-5) {
+      ++kept;
+    } else {
+      ++scaled;
+      // At the start's energy, or at rest where the positions alone rose past it.
+      const double e0 = start.kineticEnergy + start.potentialEnergy, e1 = a.kineticEnergy + a.potentialEnergy;
+      INFO("factor " << factor << ", energy " << e1 << " J against " << e0 << " at the start");
+      CHECK((e1 <= e0 + 1e-6 * std::abs(e0) || a.kineticEnergy == 0));
+    }
   }
-  CHECK(bounded > 0);
+  CHECK(kept > 0);
+  CHECK(scaled > 0);
 }
 
 TEST_CASE("adaptive substeps: a sheet dropped on a post tries the most before it gives up", "[physics][adaptive]") {

@@ -9,7 +9,9 @@
 using namespace crease;
 
 TEST_CASE("hang: a sheet pinned at two corners settles, inextensible and at rest", "[physics][hang]") {
-  const Metrics m = test::runSceneFile("hang.json");
+  // At 4 s to 4.5 s it still sways at about 1 mm/s, with or without Chebyshev acceleration
+  // (0.96 and 1.33 mm/s at 4 s, 1.10 and 1.13 at 4.5 s); at 5 s both are under half that.
+  const Metrics m = test::runSceneFile("hang.json", {"duration=5"});
   REQUIRE(m.finite);
   CHECK(m.iterations == 20);
   CHECK(m.maxEdgeStrain < 1e-3);
@@ -53,9 +55,9 @@ TEST_CASE("hang: an L's arm hangs from its inner corner, stretched little and ga
 
 TEST_CASE("hang: with Chebyshev acceleration the L's arm ends under 5% strained at 2 x 20", "[physics][hang][solver]") {
   // Without it the lower edge below the arm's root ends 7.6% compressed: the iterations do not
-  // carry the arm's weight round to the upright's pins.
-  const Metrics plain = test::runSceneFile("stress/lshape.json");
-  const Metrics accelerated = test::runSceneFile("stress/lshape.json", {"solver.chebyshev_rho=0.85"});
+  // carry the arm's weight round to the upright's pins. The default's rho 0.7 leaves 4.2%.
+  const Metrics plain = test::runSceneFile("stress/lshape.json", {"solver.chebyshev_rho=0"});
+  const Metrics accelerated = test::runSceneFile("stress/lshape.json");
   CHECK(plain.maxEdgeStrain > 0.05);
   CHECK(accelerated.maxEdgeStrain < 0.05);
   CHECK(accelerated.peakEdgeStrain < plain.peakEdgeStrain);

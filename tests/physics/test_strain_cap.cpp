@@ -65,7 +65,8 @@ TEST_CASE("strain cap: the swing at 1 x 2 holds together with it and stretches s
 }
 
 TEST_CASE("strain cap: a scene that never reaches it keeps its bits and pays no pass", "[physics][strain-cap]") {
-  const Scene scene = loadScene(test::scenePath("seed_fold.json"));  // peaks at strain 0.29
+  // Without Chebyshev acceleration the seed peaks at strain 0.29 (with it, the cap acts once).
+  const Scene scene = loadScene(test::scenePath("seed_fold.json"), {"solver.chebyshev_rho=0"});
   World plain, capped;
   buildWorld(scene, plain);
   buildWorld(scene, capped);

@@ -84,14 +84,15 @@ struct SolverSettings {
   // unchanged, to the bit; one where contacts keep edges outside the cap (a sheet resting on a
   // post at 1 x 2) pays for its passes every substep. 0 turns it off.
   float strainCap = 0.3f;            // in [0, 1); 0 skips it
-  // Chebyshev acceleration (README "Chebyshev acceleration", after Wang 2015), off unless
-  // chebyshevRho > 0: from the 4th iteration of a substep to the one before its last, each
+  // Chebyshev acceleration (README "Chebyshev acceleration", after Wang 2015), on unless
+  // chebyshevRho is 0: from the 4th iteration of a substep to the one before its last, each
   // iterate (positions and XPBD multipliers) is pushed on past the one two before it,
   // x = omega_k (x_hat - x_{k-2}) + x_{k-2}, omega rising from 2 / (2 - rho^2) towards the
   // Chebyshev bound. rho estimates the iteration's spectral radius: too high and it overshoots.
   // Costs two copies of the particles' and multipliers' state a substep and a pass over them
-  // an iteration.
-  float chebyshevRho = 0.0f;         // in [0, 1); 0 skips it
+  // an iteration. 0.7 is the default: at 0.85 the crumple's layers crossed (4 pairs at
+  // 16 x 48) and the hang settled slower.
+  float chebyshevRho = 0.7f;         // in [0, 1); 0 skips it (as do 4 iterations or fewer)
 };
 
 struct SheetDesc {
