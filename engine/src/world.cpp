@@ -925,28 +925,26 @@ class Chebyshev {
     if (!on_) return;
     for (int slot = 0; slot < 2; ++slot) {
       w.chebyshevPositions[slot].resize(w.particles.size());
-      forRange(w, w.particles.size(), [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) w.chebyshevPositions[slot][i] = w.particles.p(i);
-      });
-      for (int q = 0; q < 4; ++q) w.chebyshevLambda[slot][q] = *lambdas()[q];
+      for (int q = 0; q < 4; ++q) w.chebyshevLambda[slot][q].resize(lambdas()[q]->size());
     }
   }
 
   // Before iteration `it`: the iterate the iterations so far left becomes x_it (the last one,
-  // which no iteration follows, is never seen here).
+  // which no iteration follows, is never seen here). x_it is kept only where a push two
+  // iterations on reads it, so a substep pays a pass for each iteration from the (kFirst-2)th.
   void iterate(int it) {
-    if (!on_ || it == 0) return;
+    if (!on_ || it < kFirst - 2) return;
     const float rho2 = w_.solver.chebyshevRho * w_.solver.chebyshevRho;
-    const bool push = it >= kFirst;
+    const bool push = it >= kFirst, keep = it + 2 < w_.solver.iterations;
     if (push) omega_ = it == kFirst ? 2.0f / (2.0f - rho2) : 4.0f / (4.0f - rho2 * omega_);
-    // Slot (it % 2) holds x_{it-2}, the other x_{it-1}; x_it replaces x_{it-2}.
+    // Slot (it % 2) holds x_{it-2}; x_it replaces it.
     std::vector<Vec3f>& older = w_.chebyshevPositions[it % 2];
     ParticleStore& ps = w_.particles;
     const float omega = omega_;
     forRange(w_, ps.size(), [&](size_t b, size_t e) {
       for (size_t i = b; i < e; ++i) {
         if (push && ps.inverseMass(i) != 0.0f) ps.p(i) = omega * (ps.p(i) - older[i]) + older[i];
-        older[i] = ps.p(i);
+        if (keep) older[i] = ps.p(i);
       }
     });
     for (int q = 0; q < 4; ++q) {
@@ -955,7 +953,7 @@ class Chebyshev {
       forRange(w_, lambda.size(), [&](size_t b, size_t e) {
         for (size_t i = b; i < e; ++i) {
           if (push) lambda[i] = omega * (lambda[i] - olderLambda[i]) + olderLambda[i];
-          olderLambda[i] = lambda[i];
+          if (keep) olderLambda[i] = lambda[i];
         }
       });
     }
