@@ -158,7 +158,7 @@ Material parseMaterial(const Field& f) {
 }
 
 GridDesc parseGrid(const Field& f) {
-  f.object({"size", "resolution", "pattern", "origin"});
+  f.object({"size", "resolution", "pattern", "origin", "dome"});
   GridDesc g;
   if (f.has("size")) {
     const Field s = f["size"];
@@ -180,6 +180,7 @@ GridDesc parseGrid(const Field& f) {
     else f["pattern"].fail("unknown pattern '" + p + "' (known: regular, alternating, equilateral)");
   }
   if (f.has("origin")) g.origin = f["origin"].vec3();
+  if (f.has("dome")) g.dome = float(f["dome"].number());
   return g;
 }
 

@@ -19,6 +19,7 @@ Status makeGrid(const GridDesc& d, GridMesh* out) {
   if (d.resolutionX < 2 || d.resolutionZ < 2) return bad("grid resolution must be at least 2 along x and z");
   if (!(std::isfinite(d.origin.x) && std::isfinite(d.origin.y) && std::isfinite(d.origin.z)))
     return bad("grid origin must be finite");
+  if (!std::isfinite(d.dome)) return bad("grid dome must be finite");
 
   GridMesh m;
   const int nx = d.resolutionX, nz = d.resolutionZ;
@@ -37,7 +38,12 @@ Status makeGrid(const GridDesc& d, GridMesh* out) {
     }
     m.rowStart.push_back(uint32_t(m.positions.size()));
     const float z = j == nz - 1 ? d.sizeZ : float(j) * dz;
-    for (float x : xs) m.positions.push_back({d.origin.x + x, d.origin.y, d.origin.z + z});
+    const double pi = 3.14159265358979323846;
+    const double across = std::cos(pi * (double(z) / d.sizeZ - 0.5));
+    for (float x : xs) {
+      const double height = d.dome == 0.0f ? 0.0 : d.dome * across * std::cos(pi * (double(x) / d.sizeX - 0.5));
+      m.positions.push_back({d.origin.x + x, float(d.origin.y + height), d.origin.z + z});
+    }
   }
   m.rowStart.push_back(uint32_t(m.positions.size()));
 

@@ -23,12 +23,16 @@ TEST_CASE("self-collision: the seed experiment never intersects itself", "[physi
 }
 
 TEST_CASE("self-collision: the crumple never intersects itself", "[physics][collision][crumple][long]") {
-  // Four walls squeeze a 64 x 64 sheet to 40% of its width. At crumple.json's 16 x 48 it
-  // arches up in broad folds; 16 x 40 and 12 x 48 let one pair cross, 2 x 10 thousands.
+  // Four walls squeeze a 64 x 64 sheet, domed 2 mm, to 40% of its width. At crumple.json's
+  // 16 x 48 it arches up in broad folds; flat, 16 x 40 and 12 x 48 let one pair cross, 2 x 10
+  // thousands.
   const Metrics m = test::runSceneFile("crumple.json");
   REQUIRE(m.finite);
   CHECK(m.maxSelfIntersections == 0);
   CHECK(m.maxBoxPenetration <= 1e-4);  // the paper's thickness: the walls hold it
+  // Domed, it never snaps: kinetic energy peaks at 1.2e-3 J. Flat, it stored the crush in its
+  // plane and snapped up at 0.7 s with 8.0e-3 J.
+  CHECK(m.maxKineticEnergy < 2.5e-3);
 }
 
 TEST_CASE("self-collision: pinned vertices hold up the sheet that falls onto them", "[physics][collision]") {

@@ -58,6 +58,7 @@ TEST_CASE("bad input: unknown fields and wrong types name the field", "[unit][in
   CHECK_THAT(errorOf(R"({"sheet": {"grid": {"resolution": [5.5, 5]}}})"),
              Contains("sheet.grid.resolution[0]: must be an integer"));
   CHECK_THAT(errorOf(R"({"sheet": {"grid": {"size": [0.1]}}})"), Contains("sheet.grid.size: must have 2 elements"));
+  CHECK_THAT(errorOf(R"({"sheet": {"grid": {"dome": "2 mm"}}})"), Contains("sheet.grid.dome: must be a number"));
   CHECK_THAT(errorOf(R"({"gravity": [0, true, 0], "sheet": {"grid": {}}})"), Contains("gravity[1]: must be a number"));
   CHECK_THAT(errorOf(R"({"duration": 1})"), Contains("needs a sheet"));
 }

@@ -62,6 +62,31 @@ TEST_CASE("grid: equilateral rows keep their ends on the sheet's edges", "[unit]
   }
 }
 
+TEST_CASE("grid: a dome raises the middle and leaves the edges on the plane", "[unit][grid]") {
+  for (GridPattern pattern : {GridPattern::kRegular, GridPattern::kAlternating, GridPattern::kEquilateral}) {
+    GridDesc d;
+    d.sizeX = 0.4f, d.sizeZ = 0.2f, d.resolutionX = 9, d.resolutionZ = 5, d.pattern = pattern;
+    d.origin = {-0.2f, 0.5f, 0.0f};
+    GridMesh flat, domed;
+    REQUIRE(makeGrid(d, &flat).ok());
+    d.dome = 0.01f;
+    REQUIRE(makeGrid(d, &domed).ok());
+    REQUIRE(domed.positions.size() == flat.positions.size());
+    CHECK(domed.triangles == flat.triangles);
+    double highest = 0;
+    for (size_t i = 0; i < flat.positions.size(); ++i) {
+      const Vec3 f = flat.positions[i], p = domed.positions[i];
+      CHECK(p.x == f.x);
+      CHECK(p.z == f.z);
+      const double u = (f.x + 0.2) / 0.4 - 0.5, w = f.z / 0.2 - 0.5;
+      CHECK(p.y - 0.5 == Approx(0.01 * std::cos(M_PI * u) * std::cos(M_PI * w)).margin(1e-7));
+      CHECK(p.y >= 0.5f - 1e-7f);  // the edges stay on the plane, nothing below it
+      highest = std::max(highest, double(p.y) - 0.5);
+    }
+    CHECK(highest == Approx(0.01).margin(1e-6));  // the middle particle (odd resolutions)
+  }
+}
+
 TEST_CASE("grid: bad sizes and resolutions are refused", "[unit][grid]") {
   GridMesh m;
   GridDesc d;
@@ -72,5 +97,8 @@ TEST_CASE("grid: bad sizes and resolutions are refused", "[unit][grid]") {
   CHECK_FALSE(makeGrid(d, &m).ok());
   d = GridDesc{};
   d.sizeZ = NAN;
+  CHECK_FALSE(makeGrid(d, &m).ok());
+  d = GridDesc{};
+  d.dome = INFINITY;
   CHECK_FALSE(makeGrid(d, &m).ok());
 }
