@@ -931,11 +931,12 @@ class Chebyshev {
 
   // Before iteration `it`: the iterate the iterations so far left becomes x_it (the last one,
   // which no iteration follows, is never seen here). x_it is kept only where a push two
-  // iterations on reads it, so a substep pays a pass for each iteration from the (kFirst-2)th.
+  // iterations on reads it, so a substep pays a pass for each iteration that pushes or keeps.
   void iterate(int it) {
     if (!on_ || it < kFirst - 2) return;
     const float rho2 = w_.solver.chebyshevRho * w_.solver.chebyshevRho;
     const bool push = it >= kFirst, keep = it + 2 < w_.solver.iterations;
+    if (!push && !keep) return;
     if (push) omega_ = it == kFirst ? 2.0f / (2.0f - rho2) : 4.0f / (4.0f - rho2 * omega_);
     // Slot (it % 2) holds x_{it-2}; x_it replaces it.
     std::vector<Vec3f>& older = w_.chebyshevPositions[it % 2];
