@@ -93,7 +93,9 @@ TEST_CASE("solver: jacobi gives the same bits at 1, 2 and 3 threads", "[determin
 TEST_CASE("solver: Chebyshev acceleration gives the same bits at 1, 2 and 3 threads", "[determinism][solver]") {
   const std::vector<std::string> o = {"duration=0.25", "sheet.grid.resolution=[96,96]", "solver.chebyshev_rho=0.85"};
   const Metrics one = test::runSceneFile("drape.json", o, 1);
-  CHECK(one.stateHash != test::runSceneFile("drape.json", {"duration=0.25", "sheet.grid.resolution=[96,96]"}, 1).stateHash);
+  CHECK(one.stateHash !=
+        test::runSceneFile("drape.json", {"duration=0.25", "sheet.grid.resolution=[96,96]", "solver.chebyshev_rho=0"}, 1)
+            .stateHash);
   CHECK(test::runSceneFile("drape.json", o, 2).stateHash == one.stateHash);
   CHECK(test::runSceneFile("drape.json", o, 3).stateHash == one.stateHash);
 }

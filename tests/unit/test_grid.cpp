@@ -80,7 +80,8 @@ TEST_CASE("grid: a dome raises the middle and leaves the edges on the plane", "[
       CHECK(p.z == f.z);
       const double u = (f.x + 0.2) / 0.4 - 0.5, w = f.z / 0.2 - 0.5;
       CHECK(p.y - 0.5 == Approx(0.01 * std::cos(M_PI * u) * std::cos(M_PI * w)).margin(1e-7));
-      CHECK(p.y >= 0.5f - 1e-7f);  // the edges stay on the plane, nothing below it
+      CHECK(p.y >= 0.5f - 1e-7f);  // nothing below the plane
+      if (f.x == -0.2f || f.x == 0.2f || f.z == 0.0f || f.z == 0.2f) CHECK(p.y == 0.5f);  // the edges on it
       highest = std::max(highest, double(p.y) - 0.5);
     }
     CHECK(highest == Approx(0.01).margin(1e-6));  // the middle particle (odd resolutions)

@@ -19,10 +19,11 @@ struct GridDesc {
   int resolutionX = 21, resolutionZ = 21;  // particles along x (even rows) and z, >= 2
   GridPattern pattern = GridPattern::kRegular;
   Vec3 origin;  // position of the (x min, z min) corner, m
-  // m, finite: the middle raised this far along +y, falling as cos(pi u) cos(pi w) (u, w the
-  // offsets from the middle as fractions of the size) to none on the edges. A sheet is never
-  // perfectly flat: a flat one crushed in its plane stores the crush until something breaks
-  // its symmetry, then snaps (README "Self-collision"). Its rest shape keeps the dome.
+  // m, finite: the middle raised this far along +y (negative: lowered), falling as
+  // cos(pi u) cos(pi w) (u, w the offsets from the middle as fractions of the size) to none on
+  // the edges. A sheet is never perfectly flat: a flat one crushed in its plane stores the
+  // crush until something breaks its symmetry, then snaps (README "Self-collision"). Its rest
+  // shape keeps the dome.
   float dome = 0.0f;
 };
 
