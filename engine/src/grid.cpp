@@ -27,6 +27,7 @@ Status makeGrid(const GridDesc& d, GridMesh* out) {
   m.positions.reserve(gridParticleCount(d));
   m.triangles.reserve(2 * size_t(nx) * size_t(nz));
   std::vector<std::vector<float>> rowX(nz);
+  const double pi = 3.14159265358979323846;
   for (int j = 0; j < nz; ++j) {
     auto& xs = rowX[j];
     if (d.pattern == GridPattern::kEquilateral && j % 2 == 1) {
@@ -38,10 +39,9 @@ Status makeGrid(const GridDesc& d, GridMesh* out) {
     }
     m.rowStart.push_back(uint32_t(m.positions.size()));
     const float z = j == nz - 1 ? d.sizeZ : float(j) * dz;
-    const double pi = 3.14159265358979323846;
     const double across = std::cos(pi * (double(z) / d.sizeZ - 0.5));
-    for (float x : xs) {
-      const double height = d.dome == 0.0f ? 0.0 : d.dome * across * std::cos(pi * (double(x) / d.sizeX - 0.5));
+    for (float x : xs) {  // no dome adds +-0, which leaves the height as it is
+      const double height = d.dome * across * std::cos(pi * (double(x) / d.sizeX - 0.5));
       m.positions.push_back({d.origin.x + x, float(d.origin.y + height), d.origin.z + z});
     }
   }

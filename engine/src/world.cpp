@@ -1144,8 +1144,9 @@ static void boundRaisedStepEnergy(WorldState& w) {
     const double deformation = kinetic - rigidKinetic;
     const double scale = deformation > excess ? std::sqrt((deformation - excess) / deformation) : 0.0;
     const double left = excess - deformation;  // over what stopping the deformation removes
-    const bool touchedBox = k < w.touchedBox.size() && w.touchedBox[k];
-    const double rigidScale = touchedBox && left > 0 ? (rigidKinetic > left ? std::sqrt((rigidKinetic - left) / rigidKinetic) : 0.0) : 1.0;
+    double rigidScale = 1.0;
+    if (left > 0 && k < w.touchedBox.size() && w.touchedBox[k])
+      rigidScale = rigidKinetic > left ? std::sqrt((rigidKinetic - left) / rigidKinetic) : 0.0;
     for (uint32_t i = begin; i < end; ++i) {
       if (!(ps.inverseMass(i) > 0)) continue;
       const Vec3d rigid = velocity + omega.cross(ps.position[i].cast<double>() - centre);

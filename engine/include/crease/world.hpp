@@ -90,8 +90,8 @@ struct SolverSettings {
   // x = omega_k (x_hat - x_{k-2}) + x_{k-2}, omega rising from 2 / (2 - rho^2) towards the
   // Chebyshev bound. rho estimates the iteration's spectral radius: too high and it overshoots.
   // Costs a pass over the particles' and multipliers' state for each iteration from the 2nd
-  // to the one before the last. 0.7 is the default: at 0.85 the crumple's layers crossed (4 pairs at
-  // 16 x 48) and the hang settled slower.
+  // to the one before the last. 0.7 is the default: at 0.85 the crumple's layers crossed
+  // (4 pairs at 16 x 48) and the hang settled slower.
   float chebyshevRho = 0.7f;         // in [0, 1); 0 skips it (as do 4 iterations or fewer)
 };
 
