@@ -73,8 +73,9 @@ TEST_CASE("cantilever: Chebyshev acceleration converges to XPBD's sag, and soone
   CHECK(std::abs(accelerated10 - converged) < std::abs(plain10 - converged));
 }
 
+// [long]: a converged run (8 s here, 113 s under ASan), left out of .ci/run's sanitized pass.
 TEST_CASE("cantilever: converged, alpha 3 hangs within 2% of the elastica, closer as the mesh is refined",
-          "[physics][solver]") {
+          "[physics][solver][long]") {
   // 24 rows: 96 substeps x 100 iterations is where float32 still lets Gauss-Seidel converge
   // this mesh (64 x 100 is 2.0% off, 128 x 100 0.5%); 12 rows converge at 32 x 100.
   Settings s;

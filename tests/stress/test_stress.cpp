@@ -2,6 +2,8 @@
 // scenes, and the checks themselves.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdlib>
 
 #include "test_support.hpp"
@@ -9,12 +11,15 @@
 
 using namespace crease;
 
-TEST_CASE("stress: the default method passes every row of the suite, and survives the known failures",
-          "[stress]") {
+// Runs rows [first, last) of the suite with the default method. The suite is split in two
+// test cases so that ctest runs them side by side: under ASan the whole suite took 452 s,
+// the critical path of .ci/run's sanitized pass (761 s on 2 cores).
+static void checkSuiteRows(size_t first, size_t last) {
   const auto rows = loadStressSuite(test::scenePath("stress/suite.json"));
   REQUIRE(rows.size() >= 19);
   RunOptions options;
-  for (const StressRow& row : rows) {
+  for (size_t k = first; k < std::min(last, rows.size()); ++k) {
+    const StressRow& row = rows[k];
     const StressOutcome outcome = runStress(row.scene, row.overrides, "colored-gs", row.limits, options);
     INFO(row.name << ": " << (outcome.failures.empty() ? "passes" : joinFailures(outcome.failures)));
     CHECK(outcome.survival.empty());
@@ -23,6 +28,18 @@ TEST_CASE("stress: the default method passes every row of the suite, and survive
     else
       CHECK_FALSE(outcome.failures.empty());  // a known failure that passes now: remove its note
   }
+}
+
+// Row 10 (the 256 x 256 hang) takes over half of the suite's time and row 15 (the crumple) a
+// quarter: each half has one of them.
+TEST_CASE("stress: rows 1 to 12 of the suite: the default method passes each and survives any known failure",
+          "[stress]") {
+  checkSuiteRows(0, 12);
+}
+
+TEST_CASE("stress: rows 13 to the last of the suite: the default method passes each and survives any known failure",
+          "[stress]") {
+  checkSuiteRows(12, SIZE_MAX);
 }
 
 TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too and without the strain cap (a "
