@@ -1229,6 +1229,10 @@ static void pushOutOfBoxes(WorldState& w, ForEachParticle&& forEachParticle) {
       findBoxContact(w.particles, i, w.boxes[b], b, w.boxes[b].min, w.boxes[b].max, radius, 0.0f, w.contacts);
     });
   solveBoxContacts(w.particles, w.contacts, w.boxes);
+  // The solve dragged these particles into a box: their sheets touched it (boundRaisedStepEnergy).
+  if (!w.touchedBox.empty())
+    for (const BoxContact& c : w.contacts)
+      if (const uint32_t k = sheetOfParticle(w, c.particle); k < w.touchedBox.size()) w.touchedBox[k] = 1;
 }
 
 // The strain cap's scratch (StrainCapScratch), built on its first use after a bake (which

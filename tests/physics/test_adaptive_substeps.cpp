@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "engine/src/world_state.hpp"
 #include "test_support.hpp"
 
 using namespace crease;
@@ -290,4 +291,33 @@ TEST_CASE("adaptive substeps: a sheet dropped on a post tries the most before it
   CHECK(fixed.peakEdgeStrain > 10);  // torn: the sheet slides off the post in strips (22 measured)
   CHECK(adaptive.peakEdgeStrain < 1);
   CHECK(adaptive.maxSubsteps == 16);
+}
+
+TEST_CASE("adaptive substeps: a sheet the solve drags into a box has touched it", "[physics][adaptive]") {
+  // The energy bound may scale a sheet's rigid motion only where it touched a box in the step
+  // (boundRaisedStepEnergy). A handle jumps 10 cm in one step, and the stretch solve drags the
+  // column behind it into a thin box that no predicted position comes near: only the last
+  // box pass finds it there. (The strain limit is out of reach: a retry at 2 substeps would
+  // start its second with the dragged column moving, and predict it into the box.)
+  test::TempDir dir;
+  const Scene scene = loadScene(dir.write("drag.json", R"({
+    "duration": 0.0166667, "gravity": [0, 0, 0],
+    "sheet": { "grid": { "size": [0.04, 0.04], "resolution": [4, 4], "origin": [0, 0.5, 0] },
+               "systems": ["stretch", "box_collision"] },
+    "handles": [ { "region": { "min": [0.035, 0, -1], "max": [1, 1, 1] },
+                   "keys": [ { "t": 0, "offset": [0, 0, 0] }, { "t": 0.0166667, "offset": [0.1, 0, 0] } ] } ],
+    "boxes": [ { "min": [0.125, 0.45, -0.1], "max": [0.135, 0.55, 0.1] } ],
+    "solver": { "substeps": 1, "iterations": 50, "max_substep_factor": 2, "strain_limit": 10,
+                "strain_cap": 0 } })"));
+  World world;
+  const SheetId sheet = buildWorld(scene, world);
+  REQUIRE(world.step(scene.dt).ok());
+  const StepProfile p = world.lastStepProfile();
+  INFO(p.substeps << " substeps, " << p.boxContacts << " predicted contacts in the last");
+  CHECK(p.boxContacts == 0);
+  std::vector<Vec3> x(world.particleCount(sheet));
+  REQUIRE(world.copyPositions(sheet, x).ok());
+  CHECK(std::any_of(x.begin(), x.end(), [](Vec3 q) { return q.x > 0.12f && q.x < 0.14f; }));  // pushed to a face
+  REQUIRE(world.state().touchedBox.size() == 1);
+  CHECK(world.state().touchedBox[0] == 1);
 }
