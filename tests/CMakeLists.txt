@@ -17,7 +17,7 @@ add_dependencies(crease_tests crease)
 # --warn NoTests: a ctest entry whose filter matches no test case fails instead of passing
 # empty (a ';' in a test name splits it into two such entries: four tests never ran so).
 catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_SPEC "~[long]" EXTRA_ARGS --warn NoTests)
-# Tests tagged [long] (converged runs: half a minute here; the stress suite runs 14x slower under ASan)
+# Tests tagged [long] (converged runs: 8 to 111 s here; the stress suite runs 14x slower under ASan)
 # are labelled `long`, so .ci/run's sanitized pass can leave them out.
 catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_SPEC "[long]" EXTRA_ARGS --warn NoTests
                      PROPERTIES LABELS long)

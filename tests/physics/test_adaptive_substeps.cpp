@@ -297,8 +297,9 @@ TEST_CASE("adaptive substeps: a sheet the solve drags into a box has touched it"
   // The energy bound may scale a sheet's rigid motion only where it touched a box in the step
   // (boundRaisedStepEnergy). A handle jumps 10 cm in one step, and the stretch solve drags the
   // column behind it into a thin box that no predicted position comes near: only the last
-  // box pass finds it there. (The strain limit is out of reach: a retry at 2 substeps would
-  // start its second with the dragged column moving, and predict it into the box.)
+  // box pass finds it there. A substep factor of 2 takes the adaptive path, which keeps the
+  // flag; the strain limit is set so high that no retry is taken (a retry at 2 substeps would
+  // start its second with the dragged column moving, and predict it into the box).
   test::TempDir dir;
   const Scene scene = loadScene(dir.write("drag.json", R"({
     "duration": 0.0166667, "gravity": [0, 0, 0],
@@ -313,11 +314,13 @@ TEST_CASE("adaptive substeps: a sheet the solve drags into a box has touched it"
   const SheetId sheet = buildWorld(scene, world);
   REQUIRE(world.step(scene.dt).ok());
   const StepProfile p = world.lastStepProfile();
-  INFO(p.substeps << " substeps, " << p.boxContacts << " predicted contacts in the last");
+  INFO(p.substeps << " substeps, " << p.boxContacts << " contacts found before the solve");
   CHECK(p.boxContacts == 0);
   std::vector<Vec3> x(world.particleCount(sheet));
   REQUIRE(world.copyPositions(sheet, x).ok());
-  CHECK(std::any_of(x.begin(), x.end(), [](Vec3 q) { return q.x > 0.12f && q.x < 0.14f; }));  // pushed to a face
+  // The dragged column was pushed out to a face of the box (0.125 to 0.135 m): none is left inside.
+  CHECK(std::none_of(x.begin(), x.end(), [](Vec3 q) { return q.x > 0.1251f && q.x < 0.1349f; }));
+  CHECK(std::any_of(x.begin(), x.end(), [](Vec3 q) { return q.x > 0.12f && q.x < 0.1375f; }));
   REQUIRE(world.state().touchedBox.size() == 1);
   CHECK(world.state().touchedBox[0] == 1);
 }

@@ -11,7 +11,8 @@
 
 using namespace crease;
 
-// Runs rows [first, last) of the suite with the default method. The suite is split in two
+// Runs rows [first, last) of the suite (0-based; the test names count from 1) with the default
+// method. The suite is split in two
 // test cases so that ctest runs them side by side: under ASan the whole suite took 452 s,
 // the critical path of .ci/run's sanitized pass (761 s on 2 cores).
 static void checkSuiteRows(size_t first, size_t last) {
@@ -30,8 +31,8 @@ static void checkSuiteRows(size_t first, size_t last) {
   }
 }
 
-// Row 10 (the 256 x 256 hang) takes over half of the suite's time and row 15 (the crumple) a
-// quarter: each half has one of them.
+// The 10th row (the 256 x 256 hang) takes over half of the suite's time and the 15th (the
+// crumple) a quarter: each half has one of them.
 TEST_CASE("stress: rows 1 to 12 of the suite: the default method passes each and survives any known failure",
           "[stress]") {
   checkSuiteRows(0, 12);
