@@ -12,9 +12,8 @@
 using namespace crease;
 
 // Runs rows [first, last) of the suite (0-based; the test names count from 1) with the default
-// method. The suite is split in two
-// test cases so that ctest runs them side by side: under ASan the whole suite took 452 s,
-// the critical path of .ci/run's sanitized pass (761 s on 2 cores).
+// method. The suite is split in two test cases so that ctest runs them side by side: under ASan
+// the whole suite took 452 s, the critical path of .ci/run's sanitized pass (761 s on 2 cores).
 static void checkSuiteRows(size_t first, size_t last) {
   const auto rows = loadStressSuite(test::scenePath("stress/suite.json"));
   REQUIRE(rows.size() >= 19);
