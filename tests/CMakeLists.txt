@@ -9,11 +9,12 @@ target_link_libraries(crease_tests PRIVATE crease_scene Catch2::Catch2 nlohmann_
 target_include_directories(crease_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(crease_tests PRIVATE
   CREASE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CREASE_BIN="$<TARGET_FILE:crease>")
+  CREASE_BIN="$<TARGET_FILE:crease>"
+  CREASE_STRESS_BIN="$<TARGET_FILE:crease_stress>")
 if(NOT CREASE_BUILD_TOOLS)
   message(FATAL_ERROR "CREASE_BUILD_TESTS needs CREASE_BUILD_TOOLS (the tests run the command line)")
 endif()
-add_dependencies(crease_tests crease)
+add_dependencies(crease_tests crease crease_stress)
 # --warn NoTests: a ctest entry whose filter matches no test case fails instead of passing
 # empty (a ';' in a test name splits it into two such entries: four tests never ran so).
 catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_SPEC "~[long]" EXTRA_ARGS --warn NoTests)

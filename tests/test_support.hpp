@@ -77,11 +77,12 @@ struct TempDir {
   }
 };
 
-// Runs the crease binary; returns its exit code, with stderr captured into *err.
-inline int runCli(const std::string& args, std::string* err = nullptr) {
+// Runs a program (by default the crease binary); returns its exit code, with stderr captured
+// into *err.
+inline int runCli(const std::string& args, std::string* err = nullptr, const char* program = CREASE_BIN) {
   TempDir tmp;
   const auto errFile = tmp.path / "stderr.txt";
-  const std::string cmd = std::string(CREASE_BIN) + " " + args + " >/dev/null 2>" + errFile.string();
+  const std::string cmd = std::string(program) + " " + args + " >/dev/null 2>" + errFile.string();
   const int status = std::system(cmd.c_str());
   if (err) {
     std::ifstream in(errFile);

@@ -29,7 +29,12 @@ int main(int argc, char** argv) {
   app.add_flag("--adaptive", adaptive, "random scenes with adaptive substeps on (up to 16x their own)");
   app.add_flag("--nocap", nocap, "random scenes with the strain cap off");
   app.add_flag("--nochebyshev", nochebyshev, "random scenes without Chebyshev acceleration");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);  // prints the help, or the error and a usage hint
+    return code == 0 ? 0 : 2;      // bad input, as for the crease command line
+  }
 
   crease::RunOptions options;
   options.threads = threads;
@@ -51,6 +56,15 @@ int main(int argc, char** argv) {
       return ok ? 0 : 1;
     }
     const auto rows = crease::loadStressSuite(suite);
+    const auto cannotWriteTable = [&] {
+      std::cerr << "crease_stress: cannot write the table to " << table << "\n";
+      return 2;
+    };
+    std::ofstream tableFile;  // opened before the rows run, so a bad path fails at once
+    if (!table.empty()) {
+      tableFile.open(table);
+      if (!tableFile) return cannotWriteTable();
+    }
     std::string md = "| scene |";
     for (const auto& m : methods) md += " " + m + " |";
     md += "\n|---|";
@@ -82,7 +96,7 @@ int main(int argc, char** argv) {
       }
       md += "\n";
     }
-    if (!table.empty()) std::ofstream(table) << md;
+    if (tableFile.is_open() && !(tableFile << md).flush()) return cannotWriteTable();
     return ok ? 0 : 1;
   } catch (const crease::SceneError& e) {
     std::cerr << "crease_stress: " << e.what() << "\n";

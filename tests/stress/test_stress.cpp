@@ -30,6 +30,20 @@ static void checkSuiteRows(size_t first, size_t last) {
   }
 }
 
+// Bad input exits 2 with a message, as `crease` does (CLI11's own codes before), and an
+// unwritable table fails before the rows run, not minutes later.
+TEST_CASE("stress: crease_stress exits 2 on a bad flag or value and on a table it cannot write", "[stress]") {
+  std::string err;
+  CHECK(test::runCli("--bogus", &err, CREASE_STRESS_BIN) == 2);
+  CHECK_THAT(err, Catch::Contains("--bogus"));
+  CHECK(test::runCli("--threads -1", &err, CREASE_STRESS_BIN) == 2);
+  CHECK_THAT(err, Catch::Contains("--threads"));
+  CHECK(test::runCli("--table /nonexistent/table.md", &err, CREASE_STRESS_BIN) == 2);
+  CHECK_THAT(err, Catch::Contains("/nonexistent/table.md"));
+  CHECK(test::runCli("--methods nosuch", &err, CREASE_STRESS_BIN) == 2);
+  CHECK_THAT(err, Catch::Contains("nosuch"));
+}
+
 // The 10th row (the 256 x 256 hang) takes over half of the suite's time and the 15th (the
 // crumple) a quarter: each half has one of them.
 TEST_CASE("stress: rows 1 to 12 of the suite: the default method passes each and survives any known failure",
@@ -47,7 +61,7 @@ TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too 
           "[stress][random]") {
   RunOptions options;
   // .ci/run's ASan + UBSan pass runs the first CREASE_RANDOM_SCENES of them: the plain build ran
-  // all 200 just before (34 s), and 200 took 430 s under ASan.
+  // all 200 just before (60 s), and 200 took 430 s under ASan.
   const char* count = std::getenv("CREASE_RANDOM_SCENES");
   const uint64_t seeds = count ? std::strtoull(count, nullptr, 10) : 200;
   REQUIRE(seeds >= 1);
