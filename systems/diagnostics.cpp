@@ -59,7 +59,7 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
       m.mostStrainedEdge = {callerIndex(a), callerIndex(b)};
     }
     sumSquares += strain * strain;
-    if (w.edges.compliant() && w.edges.compliance[e] > 0)
+    if (w.solver.method != SolverMethod::kPbd && w.edges.compliant() && w.edges.compliance[e] > 0)  // PBD: rigid
       stretchEnergy += 0.5 * std::pow(len - double(w.edges.restLength[e]), 2) / double(w.edges.compliance[e]);
     ++edges;
   }
@@ -84,7 +84,7 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
     }
     // k_b E = |C|^2 / (2 alpha_b) with C = v - F r_p (its normal part where the sheet bends
     // along its normals only; asked of the sheet, as the stencils' flags wait for the bake).
-    if (sheet.bendsAlongNormal()) {
+    if (sheet.bendsAlongNormal(w.solver.method)) {
       Vec3d n = Vec3d::Zero();
       c = bisectorNormal<double>(x0.data(), x1.data(), x2.data(), x3.data(), n.data()) ? Vec3d(c.dot(n) / n.squaredNorm() * n)
                                                                                    : Vec3d::Zero();

@@ -746,7 +746,7 @@ static void setBendingCompliance(WorldState& w) {
   for (size_t s = 0; s < ss.size(); ++s) {
     const auto& q = ss.particles[s];
     const SheetRecord& sheet = w.sheets[ss.hasRestState() ? ss.sheet[s] : sheetOfParticle(w, q[0])];
-    if (sheet.bendsAlongNormal()) {
+    if (sheet.bendsAlongNormal(w.solver.method)) {
       ss.alongNormal.resize(ss.size());
       ss.alongNormal[s] = 1;
     }
@@ -826,10 +826,10 @@ void bake(WorldState& w) {
     w.bendAdjacency = {};
     release(w.jacobiDelta);
   }
-  // Tethers for sheets whose stretch is on and inextensible; only permanent pins anchor them.
+  // Tethers for sheets whose stretch the solve holds rigid; only permanent pins anchor them.
   std::vector<TetherSheet> tethered;
   for (const SheetRecord& s : w.sheets)
-    if ((s.systems & kSystemStretch) && s.material.stretchCompliance == 0)
+    if (s.stretchRigid(w.solver.method))
       tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount, s.triangles});
   buildTethers(w.particles, w.pinned, tethered, w.tethers);
   w.useAvx2 = w.solver.vectorize && cpuHasAvx2();

@@ -36,9 +36,16 @@ struct SheetRecord {
   std::vector<float> massScale;  // per slot, empty when every factor is 1
   uint32_t systems = 0;
   float meanEdgeLength = 0;  // m, of the rest mesh
-  // Its stencils bend along their normals only: its in-plane stiffness is its stretch's alone
-  // (projectBendingAlongNormal).
-  bool bendsAlongNormal() const { return (systems & kSystemStretch) && material.stretchCompliance > 0; }
+  // Whether the solve holds its stretch rigid: an inextensible sheet, or any sheet under plain
+  // PBD, which solves every edge rigid whatever its compliance. Such a sheet has tethers and its
+  // stencils project Bergou's full vector; the others bend along their normals only, their
+  // in-plane stiffness their stretch's alone (projectBendingAlongNormal). (PBD's compliant
+  // sheets used to bend along their normals without tethers: in random scene 981 a handle
+  // dragging a corner past the sheet's reach shook it, 0.036 J gained where 0.011 is allowed.)
+  bool stretchRigid(SolverMethod method) const {
+    return (systems & kSystemStretch) && (material.stretchCompliance == 0 || method == SolverMethod::kPbd);
+  }
+  bool bendsAlongNormal(SolverMethod method) const { return (systems & kSystemStretch) && !stretchRigid(method); }
 };
 
 struct BoxRecord {

@@ -5,6 +5,7 @@
 #include "engine/src/world_state.hpp"
 #include "systems/simd.hpp"
 #include "test_support.hpp"
+#include "tools/stress.hpp"
 
 using namespace crease;
 
@@ -148,4 +149,25 @@ TEST_CASE("solver: plain pbd is deterministic, and its stiffness depends on the 
   INFO("pbd tip drop: " << at50 << " m at 50 iterations, " << at200 << " m at 200");
   CHECK(at200 < 0.8 * at50);
   CHECK(sag(50, "3e-5") == Approx(at50).epsilon(1e-3));
+}
+
+// Plain PBD solves every edge rigid, so a sheet's compliance must change nothing there: not
+// its edges, nor its tethers or its bending's full vector (a compliant sheet's, elsewhere,
+// bend along their normals only and have no tethers). When it did, random scene 981 shook:
+// a 7 x 3 sheet of 0.0197 m/N pinned at two corners, whose corner between them a handle drags
+// past its reach, gained 0.036 J where the stress suite allows 0.011.
+TEST_CASE("solver: under plain pbd a compliant sheet gives an inextensible one's bits and survives a handle dragging it past its reach",
+          "[determinism][solver][pbd]") {
+  const std::string text = randomSceneJson(981);
+  const Scene compliant = parseScene(text, "random_981.json");
+  REQUIRE(compliant.solver.method == SolverMethod::kPbd);
+  REQUIRE(compliant.sheet.material.stretchCompliance > 0.01f);
+  REQUIRE(compliant.handles.size() == 1);
+  const Scene inextensible = parseScene(text, "random_981.json", {"sheet.material.stretch_compliance=0"});
+  const StressOutcome outcome = runStress(compliant, kSurvivalLimits, RunOptions{});
+  INFO(joinFailures(outcome.survival));
+  CHECK(outcome.survival.empty());
+  const Metrics rigid = runScene(inextensible, RunOptions{});
+  CHECK(outcome.metrics.stateHash == rigid.stateHash);
+  CHECK(outcome.metrics.totalEnergy == rigid.totalEnergy);  // no stretch energy either
 }
