@@ -21,9 +21,10 @@ struct StencilStore {
   std::vector<Vec4f> K;                            // Bergou's cotangent weights (dimensionless), aligned
   std::vector<float> compliance;                   // alpha_b = (A0 + A1) / B_eff, m/N
   std::vector<float> lambdaX, lambdaY, lambdaZ;    // XPBD multiplier of the vector constraint
-  // 1: the stencil bends along its normal only (its sheet's stretch is compliant; see
-  // projectBendingAlongNormal). Set by the bake, for the solve only (stale between a sheet's
-  // addition or removal and the next bake); empty when no stencil does.
+  // 1: the stencil bends along its normal only (its sheet's stretch is compliant and the method
+  // not plain PBD: SheetRecord::bendsAlongNormal). Set by the bake, for the solve only (stale
+  // between a sheet's addition or removal, or a change of method, and the next bake); empty
+  // when no stencil does.
   std::vector<uint8_t> alongNormal;
 
   // Rest state: only when some sheet has plasticity, damage or a rest mesh that is not flat

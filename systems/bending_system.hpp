@@ -1,14 +1,14 @@
 #pragma once
 // Bending (DESIGN 1.3): Bergou's isometric model as the linear vector constraint
 // C = v(x) - r with r = 0 (flat rest state), over a range of the stencil store (its normal
-// part only on compliant sheets: projectBendingAlongNormal).
+// part only on sheets whose stretch the solve lets comply: projectBendingAlongNormal).
 #include "ecs/particle_store.hpp"
 #include "ecs/stencil_store.hpp"
 #include "systems/bending_kernel.hpp"
 
 namespace crease {
 
-// One projection of stencil s: along its normal only where its sheet is compliant.
+// One projection of stencil s: along its normal only where its sheet's stretch complies.
 inline void projectStencil(const StencilStore& ss, size_t s, float* x0, float* x1, float* x2, float* x3, const float* w,
                            const float* r, float alphaTilde, float* lambda) {
   if (!ss.alongNormal.empty() && ss.alongNormal[s])

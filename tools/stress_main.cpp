@@ -60,11 +60,9 @@ int main(int argc, char** argv) {
       std::cerr << "crease_stress: cannot write the table to " << table << "\n";
       return 2;
     };
-    std::ofstream tableFile;  // opened before the rows run, so a bad path fails at once
-    if (!table.empty()) {
-      tableFile.open(table);
-      if (!tableFile) return cannotWriteTable();
-    }
+    // A bad path fails before the rows run; opened to append, an old table outlives a run
+    // that stops on bad input.
+    if (!table.empty() && !std::ofstream(table, std::ios::app)) return cannotWriteTable();
     std::string md = "| scene |";
     for (const auto& m : methods) md += " " + m + " |";
     md += "\n|---|";
@@ -96,7 +94,7 @@ int main(int argc, char** argv) {
       }
       md += "\n";
     }
-    if (tableFile.is_open() && !(tableFile << md).flush()) return cannotWriteTable();
+    if (!table.empty() && !(std::ofstream(table) << md).flush()) return cannotWriteTable();
     return ok ? 0 : 1;
   } catch (const crease::SceneError& e) {
     std::cerr << "crease_stress: " << e.what() << "\n";

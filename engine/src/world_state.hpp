@@ -150,7 +150,8 @@ class WorldState {
   StepProfile profile;  // of the last step
   WorldHealth health;
 
-  // Set by anything that changes topology or pins; the next step recolours.
+  // Set by anything that changes topology or pins, and by a change of method or vectorize;
+  // the next step recolours.
   bool needsBake = true;
   bool useAvx2 = false;  // set by the bake: solver.vectorize and the CPU has AVX2
   SweepRanges stretchSweep, bendSweep;

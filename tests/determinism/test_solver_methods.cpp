@@ -152,17 +152,25 @@ TEST_CASE("solver: plain pbd is deterministic, and its stiffness depends on the 
 }
 
 // Plain PBD solves every edge rigid, so a sheet's compliance must change nothing there: not
-// its edges, nor its tethers or its bending's full vector (a compliant sheet's, elsewhere,
-// bend along their normals only and have no tethers). When it did, random scene 981 shook:
+// its edges, nor its tethers or its bending's full vector (elsewhere a compliant sheet's
+// stencils bend along their normals only, and it has no tethers). When it did, random scene 981 shook:
 // a 7 x 3 sheet of 0.0197 m/N pinned at two corners, whose corner between them a handle drags
 // past its reach, gained 0.036 J where the stress suite allows 0.011.
 TEST_CASE("solver: under plain pbd a compliant sheet gives an inextensible one's bits and survives a handle dragging it past its reach",
           "[determinism][solver][pbd]") {
-  const std::string text = randomSceneJson(981);
+  // crease_stress --random 1 --seed 981's scene, its numbers rounded to 6 digits.
+  const std::string text =
+      R"({"name":"random_981","sheet":{"grid":{"size":[0.129631,0.281474],"resolution":[7,3],"pattern":"regular",)"
+      R"("origin":[-0.0155927,0.434718,-0.0936179]},"material":{"density":0.288164,"bending_stiffness":2.46155e-05,)"
+      R"("stretch_compliance":0.0196623,"friction":0.040944,"yield_curvature":18.925,"weakening":0.755719},)"
+      R"("systems":["stretch","bend","box_collision"]},"pins":[{"corner":"top-right"},{"corner":"bottom-left"}],)"
+      R"("handles":[{"corner":"bottom-right","keys":[{"t":0,"offset":[0,0,0]},)"
+      R"({"t":0.490062,"offset":[0.0365869,0.0675509,0.061689]}]}],)"
+      R"("boxes":[{"min":[-0.11204,0.377079,0.164273],"max":[-0.0638655,0.504735,0.21747],"friction":0.628821},)"
+      R"({"min":[-0.00672402,0.141745,0.0337336],"max":[0.125914,0.189821,0.113868],"friction":0.896752},)"
+      R"({"min":[-0.0172885,0.287786,0.207755],"max":[0.086157,0.382514,0.317333],"friction":0.0210658}],)"
+      R"("solver":{"dt":0.00833333,"substeps":3,"iterations":27,"method":"pbd","damping":0.0},"duration":0.258333})";
   const Scene compliant = parseScene(text, "random_981.json");
-  REQUIRE(compliant.solver.method == SolverMethod::kPbd);
-  REQUIRE(compliant.sheet.material.stretchCompliance > 0.01f);
-  REQUIRE(compliant.handles.size() == 1);
   const Scene inextensible = parseScene(text, "random_981.json", {"sheet.material.stretch_compliance=0"});
   const StressOutcome outcome = runStress(compliant, kSurvivalLimits, RunOptions{});
   INFO(joinFailures(outcome.survival));

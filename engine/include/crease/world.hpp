@@ -145,8 +145,8 @@ struct SheetMeasures {
   double bendingEnergy = 0;    // J
   double kineticEnergy = 0;    // J
   double potentialEnergy = 0;  // J, gravitational: -m g . x (zero at the origin)
-  // J: kinetic + potential + bending + the stretch energy of compliant edges; particles
-  // without mass (pinned, driven) carry none.
+  // J: kinetic + potential + bending + the stretch energy of compliant edges (none under
+  // kPbd, which holds them rigid); particles without mass (pinned, driven) carry none.
   double totalEnergy = 0;
   double boxPenetration = 0;   // m, the deepest any free particle is inside a box (pins may be)
   double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
