@@ -50,6 +50,7 @@ add_library(crease_engine
   systems/colouring_system.cpp
   systems/tether_system.cpp
   systems/jacobi_system.cpp
+  systems/global_step_system.cpp
   systems/plasticity_system.cpp
   systems/self_collision_system.cpp
   systems/sweep_avx2.cpp

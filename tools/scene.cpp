@@ -391,7 +391,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
   if (root.has("solver")) {
     const Field s = root["solver"];
     s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "max_substep_factor",
-              "strain_limit", "strain_cap", "chebyshev_rho"});
+              "strain_limit", "strain_cap", "chebyshev_rho", "global", "global_stiffness"});
     if (s.has("relaxation")) {
       const double omega = s["relaxation"].positive();
       if (omega >= 2) s["relaxation"].fail("must be below 2");
@@ -417,6 +417,14 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
       if (scene.solver.chebyshevRho >= 1) rho.fail("must be below 1 (got " + rho.value.dump() + ")");
     }
     if (s.has("damping")) scene.solver.damping = float(s["damping"].nonNegative());
+    if (s.has("global_stiffness")) scene.solver.globalStiffness = float(s["global_stiffness"].positive());
+    if (s.has("global")) {
+      const Field g = s["global"];
+      const std::string name = g.string();
+      if (name == "direct") scene.solver.global = GlobalSolve::kDirect;
+      else if (name == "off") scene.solver.global = GlobalSolve::kOff;
+      else g.fail("unknown global solve '" + name + "' (known: direct, off)");
+    }
     if (s.has("method")) {
       const Field m = s["method"];
       const std::string name = m.string();
@@ -425,6 +433,10 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
       else if (name == "jacobi") scene.solver.method = SolverMethod::kJacobi;
       else if (name == "pbd") scene.solver.method = SolverMethod::kPbd;
       else m.fail("unknown method '" + name + "' (known: colored-gs, serial-gs, jacobi, pbd)");
+    }
+    if (scene.solver.global != GlobalSolve::kOff && scene.solver.method == SolverMethod::kPbd) {
+      const std::string why = "must be \"off\" with method pbd (plain PBD has no compliance for it to honour)";
+      s.has("global") ? s["global"].fail(why) : s.fail("global: " + why);
     }
   }
   const double steps = std::round(scene.duration / double(scene.dt));
@@ -503,6 +515,8 @@ SheetId buildWorld(const Scene& scene, World& world) {
     throw SceneError(name + ": probe.fold_line: the line must have triangles on both sides");
   return sheet;
 }
+
+std::string globalSolveName(GlobalSolve g) { return g == GlobalSolve::kDirect ? "direct" : "off"; }
 
 std::string methodName(SolverMethod m) {
   switch (m) {

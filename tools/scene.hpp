@@ -51,5 +51,6 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file,
 SheetId buildWorld(const Scene& scene, World& world);
 
 std::string methodName(SolverMethod m);
+std::string globalSolveName(GlobalSolve g);
 
 }  // namespace crease

@@ -193,6 +193,9 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   }
   m.selfIntersections = m.finite ? world.selfIntersections(sheet) : 0;
   m.stateHash = world.stateHash();
+  const WorldInfo endInfo = world.info();
+  m.globalSolve = globalSolveName(endInfo.globalSolve);
+  m.globalFactorizations = endInfo.globalFactorizations;
 
   if (options.out) {
     if (options.writePng) {
@@ -220,6 +223,8 @@ std::string metricsToJson(const Metrics& m) {
   j["substeps"] = m.substeps;
   j["iterations"] = m.iterations;
   j["method"] = m.method;
+  j["global_solve"] = m.globalSolve;
+  j["global_factorizations"] = m.globalFactorizations;
   j["ms_per_step"] = m.msPerStep;
   j["mean_ms_per_step"] = m.meanMsPerStep;
   j["mean_substeps"] = m.meanSubsteps;

@@ -50,6 +50,8 @@ struct Metrics {
   double maxPlasticCurvature = 0, maxDamage = 0;
   int64_t plasticStencils = 0;
   uint64_t stateHash = 0;
+  std::string globalSolve = "off";  // what ran (WorldInfo::globalSolve)
+  int64_t globalFactorizations = 0;
   std::string error;  // why the run stopped early (non-finite state), empty otherwise
 };
 

@@ -294,7 +294,14 @@ Status World::setSolver(const SolverSettings& s) {
   if (!(std::isfinite(s.strainLimit) && s.strainLimit > 0)) return invalid("solver strain_limit must be positive and finite");
   if (!(s.strainCap >= 0 && s.strainCap < 1)) return invalid("solver strain_cap must be in [0, 1)");
   if (!(s.chebyshevRho >= 0 && s.chebyshevRho < 1)) return invalid("solver chebyshev_rho must be in [0, 1)");
-  if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize) state_->needsBake = true;
+  if (s.global != GlobalSolve::kOff && s.global != GlobalSolve::kDirect) return invalid("unknown solver global");
+  if (s.global != GlobalSolve::kOff && s.method == SolverMethod::kPbd)
+    return invalid("solver global must be off with method pbd (plain PBD has no compliance for it to honour)");
+  if (!(std::isfinite(s.globalStiffness) && s.globalStiffness > 0))
+    return invalid("solver global_stiffness must be positive and finite");
+  if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize || s.global != state_->solver.global ||
+      s.globalStiffness != state_->solver.globalStiffness)
+    state_->needsBake = true;
   if (s.chebyshevRho == 0) {  // its history is scratch: let it go
     state_->chebyshevPositions = {};
     state_->chebyshevLambda = {};
@@ -764,21 +771,48 @@ static void setBendingCompliance(WorldState& w) {
   }
 }
 
-// Colours the constraint graph and permutes the stores so every colour is one range.
+// The sheets the global step covers (GlobalSolve), and per stencil whether it is one of theirs.
+static std::vector<GlobalSheet> globalSheets(const WorldState& w, std::vector<uint8_t>* coveredStencil) {
+  std::vector<GlobalSheet> sheets;
+  coveredStencil->clear();
+  if (w.solver.global == GlobalSolve::kOff) return sheets;
+  std::vector<uint8_t> coveredParticle(w.particles.size(), 0);
+  for (const SheetRecord& s : w.sheets) {
+    if (!s.stretchRigid(w.solver.method)) continue;
+    double mass = 0;
+    size_t free = 0;
+    for (uint32_t i = s.particleBegin; i < s.particleBegin + s.particleCount; ++i)
+      if (const float inverse = w.particles.inverseMass(i); inverse > 0) mass += 1.0 / double(inverse), ++free;
+    if (free == 0) continue;
+    sheets.push_back({s.particleBegin, s.particleBegin + s.particleCount,
+                      double(w.solver.globalStiffness) * mass / double(free)});
+    std::fill_n(coveredParticle.begin() + s.particleBegin, s.particleCount, uint8_t(1));
+  }
+  if (sheets.empty()) return sheets;
+  coveredStencil->resize(w.stencils.size());
+  for (size_t k = 0; k < w.stencils.size(); ++k) (*coveredStencil)[k] = coveredParticle[w.stencils.particles[k][0]];
+  return sheets;
+}
+
+// Colours the constraint graph and permutes the stores so every colour is one range. The
+// stencils the global step solves leave the bending sweep: they are its late range, last.
 void bake(WorldState& w) {
   StencilStore& ss = w.stencils;
-  setBendingCompliance(w);
-  if (const std::vector<uint32_t> order = canonicalOrder(w.edges.particles); !order.empty()) {
-    permute(order, w.edges.particles, w.edges.restLength);
-    if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);
-  }
-  if (const std::vector<uint32_t> order = canonicalOrder(ss.particles); !order.empty()) {
+  const auto permuteStencils = [&](const std::vector<uint32_t>& order) {
     permute(order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
     if (!ss.alongNormal.empty()) permute(order, ss.alongNormal);
     if (ss.hasRestState())
       permute(order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
               ss.baseCompliance, ss.sheet, ss.restCurvature);
+  };
+  setBendingCompliance(w);
+  if (const std::vector<uint32_t> order = canonicalOrder(w.edges.particles); !order.empty()) {
+    permute(order, w.edges.particles, w.edges.restLength);
+    if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);
   }
+  if (const std::vector<uint32_t> order = canonicalOrder(ss.particles); !order.empty()) permuteStencils(order);
+  std::vector<uint8_t> global;
+  const std::vector<GlobalSheet> globalCovered = globalSheets(w, &global);
   std::vector<uint8_t> written(w.particles.size());
   for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
   if (w.solver.method == SolverMethod::kColoredGaussSeidel || w.solver.method == SolverMethod::kPbd) {
@@ -806,20 +840,32 @@ void bake(WorldState& w) {
                             std::span<const uint8_t>(late), bandSize, bandCount, &order);
     permute(order, w.edges.particles, w.edges.restLength);
     if (w.edges.compliant()) permute(order, w.edges.compliance, w.edges.lambda);
-    w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written, {}, bandSize, bandCount, &order);
-    permute(order, ss.particles, ss.K, ss.compliance, ss.lambdaX, ss.lambdaY, ss.lambdaZ);
-    if (!ss.alongNormal.empty()) permute(order, ss.alongNormal);
-    if (ss.hasRestState())
-      permute(order, ss.restVector, ss.hingeHeight, ss.plasticCurvature, ss.plasticIncrement, ss.damage,
-              ss.baseCompliance, ss.sheet, ss.restCurvature);
+    w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written,
+                         std::span<const uint8_t>(global), bandSize, bandCount, &order);
+    permuteStencils(order);
   } else {
     w.stretchSweep = serialRanges(w.edges.size());
     w.bendSweep = serialRanges(w.stencils.size());
+    if (!global.empty()) {  // the swept stencils first, in order, then the global step's
+      std::vector<uint32_t> order(ss.size());
+      std::iota(order.begin(), order.end(), 0u);
+      std::stable_partition(order.begin(), order.end(), [&](uint32_t k) { return !global[k]; });
+      permuteStencils(order);
+      const auto swept = uint32_t(std::count(global.begin(), global.end(), uint8_t(0)));
+      w.bendSweep.start = {0, swept, uint32_t(ss.size())};
+      w.bendSweep.hasLate = true;
+    }
   }
+  const uint32_t swept = sweptEnd(w.bendSweep);
+  if (globalCovered.empty())
+    w.globalStep = {};
+  else
+    buildGlobalStep(w.globalStep, globalCovered, w.particles.size(), w.edges, swept, uint32_t(ss.size()));
   if (w.solver.method == SolverMethod::kJacobi) {
     const size_t n = w.particles.size();
     w.stretchAdjacency = buildJacobiAdjacency<2>(std::span<const std::array<uint32_t, 2>>(w.edges.particles), n, written);
-    w.bendAdjacency = buildJacobiAdjacency<4>(std::span<const std::array<uint32_t, 4>>(w.stencils.particles), n, written);
+    w.bendAdjacency =
+        buildJacobiAdjacency<4>(std::span<const std::array<uint32_t, 4>>(w.stencils.particles).first(swept), n, written);
     w.jacobiDelta.assign(std::max(2 * w.edges.size(), 4 * w.stencils.size()), Vec3f::Zero());
   } else {
     w.stretchAdjacency = {};
@@ -1421,16 +1467,22 @@ static void substep(WorldState& w, float h) {
   // XPBD's alpha~ = alpha / h^2; plain PBD has no compliance (alpha~ = 0: every projection is
   // complete, and the multipliers, though summed, never feed back).
   const float complianceScale = w.solver.method == SolverMethod::kPbd ? 0.0f : invH2;
+  GlobalStep& global = w.globalStep;
+  if (global.active()) beginGlobalSubstep(global, ps, w.edges, w.stencils, h);
   Chebyshev chebyshev(w);
   for (int it = 0; it < w.solver.iterations; ++it) {
     chebyshev.iterate(it);
+    if (global.active()) {
+      solveTensionBlock(global, w.edges, ps);
+      solveBendingBlock(global, w.stencils, ps, h);
+    }
     solveAllTethers(w);
     if (w.solver.method == SolverMethod::kJacobi) {
       Vec3f* delta = w.jacobiDelta.data();
       const float omega = w.solver.relaxation;
       forRange(w, w.edges.size(), [&](size_t b, size_t e) { jacobiStretchCorrections(w.edges, ps, b, e, invH2, delta); });
       forRange(w, ps.size(), [&](size_t b, size_t e) { jacobiApply(ps, w.stretchAdjacency, delta, b, e, omega); });
-      forRange(w, w.stencils.size(), [&](size_t b, size_t e) { jacobiBendCorrections(w.stencils, ps, b, e, invH2, delta); });
+      forRange(w, sweptEnd(w.bendSweep), [&](size_t b, size_t e) { jacobiBendCorrections(w.stencils, ps, b, e, invH2, delta); });
       forRange(w, ps.size(), [&](size_t b, size_t e) { jacobiApply(ps, w.bendAdjacency, delta, b, e, omega); });
       if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
       if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
@@ -1580,6 +1632,8 @@ WorldInfo World::info() const {
   i.stretchColourSizes = sizes(w.stretchSweep);
   i.bendColourSizes = sizes(w.bendSweep);
   i.threads = w.threads;
+  i.globalSolve = w.globalStep.active() ? w.solver.global : GlobalSolve::kOff;
+  i.globalFactorizations = w.globalStep.factorizations;
   return i;
 }
 

@@ -17,6 +17,7 @@
 #include "ecs/tether_store.hpp"
 #include "systems/box_collision_system.hpp"
 #include "systems/colouring_system.hpp"
+#include "systems/global_step_system.hpp"
 #include "systems/jacobi_system.hpp"
 #include "systems/kinematics_system.hpp"
 #include "systems/plasticity_system.hpp"
@@ -88,7 +89,8 @@ struct IdSlots {
 // bands first: no two even (or odd) bands share a particle, so each half runs in parallel,
 // and a band's particles stay in cache through all its colours. One band = the flat layout.
 // The stretch sweep may end with one more range, the late set: edges much shorter than their
-// sheet's mean (slivers), solved in order after the bending sweep (see bake).
+// sheet's mean (slivers), solved in order after the bending sweep (see bake). The bending
+// sweep's late set is the stencils the global step solves instead: never swept.
 struct SweepRanges {
   std::vector<uint32_t> start;  // range r is [start[r], start[r+1])
   int colours = 0;
@@ -102,6 +104,9 @@ struct SweepRanges {
   size_t lateRange() const { return overflowRange() + (hasOverflow ? 1 : 0); }
   uint32_t count(size_t range) const { return start[range + 1] - start[range]; }
 };
+
+// The constraints a sweep solves: those before its late set.
+inline uint32_t sweptEnd(const SweepRanges& r) { return r.hasLate ? r.start[r.lateRange()] : r.start.back(); }
 
 // The strain cap's bookkeeping (World's substep): which particles each pass moved, and for the
 // passes after the first, which visit the edges at those particles, where those edges are.
@@ -155,6 +160,7 @@ class WorldState {
   bool needsBake = true;
   bool useAvx2 = false;  // set by the bake: solver.vectorize and the CPU has AVX2
   SweepRanges stretchSweep, bendSweep;
+  GlobalStep globalStep;  // set by the bake when solver.global is on and some sheet is covered
   JacobiAdjacency stretchAdjacency, bendAdjacency;  // jacobi only
   std::vector<Vec3f> jacobiDelta;                   // jacobi only: per-constraint corrections
   // Chebyshev acceleration only: the two iterates before the current one (slot k % 2 holds

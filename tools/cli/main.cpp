@@ -93,7 +93,8 @@ int main(int argc, char** argv) {
                 << "handles    " << scene.handles.size() << "\n"
                 << "boxes      " << scene.boxes.size() << "\n"
                 << "systems    " << joined(scene.systems) << "\n"
-                << "solver     " << crease::methodName(scene.solver.method) << ", dt " << scene.dt << " s, "
+                << "solver     " << crease::methodName(scene.solver.method) << ", global "
+                << crease::globalSolveName(i.globalSolve) << ", dt " << scene.dt << " s, "
                 << scene.solver.substeps << " substeps, " << scene.solver.iterations << " iterations, " << scene.steps
                 << " steps\n";
       return 0;

@@ -35,6 +35,14 @@ enum class SolverMethod {
                         // fully (stiffness 1, no compliance): stiffness then depends on iterations and dt
 };
 
+// The global step (DESIGN 1.3.1): prefactored tension and bending blocks at the start of every
+// iteration, for the sheets whose stretch the solve holds rigid (SheetRecord::stretchRigid);
+// compliant sheets are swept as with kOff. Not with plain PBD, which has no compliance to honour.
+enum class GlobalSolve {
+  kOff,     // the coloured sweeps alone
+  kDirect,  // sparse Cholesky factors (Eigen's SimplicialLDLT), refactored when pins, damage or h change
+};
+
 struct Material {
   float density = 0.080f;            // areal density, kg/m^2, > 0
   float bendingStiffness = 3e-4f;    // B, N m, >= 0
@@ -93,6 +101,10 @@ struct SolverSettings {
   // to the one before the last. 0.7 is the default: at 0.85 the crumple's layers crossed
   // (4 pairs at 16 x 48) and the hang settled slower.
   float chebyshevRho = 0.7f;         // in [0, 1); 0 skips it (as do 4 iterations or fewer)
+  GlobalSolve global = GlobalSolve::kOff;
+  // The tension block's edge stiffness as beta = h^2 k_s / m, m the sheet's mean free particle
+  // mass (dimensionless): higher holds the edges closer, at a worse conditioned matrix.
+  float globalStiffness = 1e5f;      // beta, finite, > 0
 };
 
 struct SheetDesc {
@@ -132,6 +144,8 @@ struct WorldInfo {
   // Constraints per colour, then the overflow set, then the late set (each if any).
   std::vector<uint32_t> stretchColourSizes, bendColourSizes;
   int threads = 1;
+  GlobalSolve globalSolve = GlobalSolve::kOff;  // what runs: kOff when no sheet is covered
+  int64_t globalFactorizations = 0;             // numeric factorizations so far, both blocks counted
 };
 
 // Diagnostics of the current state (DESIGN 3.2); evaluated on demand, never inside step().

@@ -1,0 +1,79 @@
+#pragma once
+// The global step (DESIGN 1.3.1): two blocks, each a sparse matrix factored once and solved
+// at the start of every iteration, carry what Gauss-Seidel moves one constraint per sweep.
+//
+// Tension block (Projective Dynamics' constant stretch matrix; Bouaziz et al. 2014), a stiff
+// spring on every edge, E_s = sum k_s/2 (|x_a - x_b| - L)^2, D the edge-difference matrix:
+//     H_s = M + h^2 k_s D^T D,   H_s dx = -(M u_s + h^2 grad E_s(x)),   u_s += dx
+// u_s is the block's own correction summed over the substep, so the block pulls back nothing
+// that the sweeps, tethers or contacts did. h^2 k_s = beta * (the sheet's mean free mass):
+// the matrix does not depend on h.
+//
+// Bending block: every Bergou constraint C_b = J x - r at once, the XPBD block update with
+// its own multipliers lambda_b, in primal form (push-through identity) over the free particles:
+//     H_b = M + J^T c J,  c = diag(h^2 / alpha_b),  b~ = -(c C_b + lambda_b)
+//     H_b dx = J^T b~,    dlambda = b~ - c J dx
+// J holds each stencil's K (one scalar matrix for x, y and z), so H_b is constant while the
+// free particles, the compliances (damage) and h are. The rest vector r = F_m(x) r_p is
+// taken at the iterate, as the sweeps take it.
+//
+// Every particle of a covered sheet has an unknown; one the solver may not move (inverse mass
+// 0: pinned or driven) keeps its row with its couplings set to zero, so pins, handles and
+// damage change the matrices' values, never their pattern: they cost a numeric factorization
+// (counted), not an analysis. Solved in double, serially: the same bits at any thread count.
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "ecs/edge_store.hpp"
+#include "ecs/particle_store.hpp"
+#include "ecs/stencil_store.hpp"
+
+namespace crease {
+
+struct GlobalStep {
+  using Matrix = Eigen::SparseMatrix<double>;
+  using Factor = Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
+
+  // What the blocks cover (buildGlobalStep, from the bake).
+  std::vector<int32_t> rowOf;        // per particle: its unknown, or -1
+  std::vector<uint32_t> particleOf;  // per unknown: its particle
+  std::vector<uint32_t> edges;       // the covered edges (edge store indices)
+  std::vector<double> edgeStiffness; // per covered edge: h^2 k_s, kg
+  uint32_t stencilBegin = 0, stencilEnd = 0;  // the covered stencils: a range of the store
+
+  // The factors, and the values they were factored for.
+  std::unique_ptr<Factor> tension, bending;  // Eigen's factors cannot be moved: held by pointer
+  std::vector<float> factoredInverseMass;  // per unknown, 1/kg
+  std::vector<float> factoredCompliance;   // per covered stencil, m/N
+  float factoredH = 0;                     // s
+  int64_t factorizations = 0;              // numeric factorizations, both blocks counted
+
+  // The substep's state and scratch (rows: unknowns, or covered stencils for lambda).
+  Eigen::MatrixX3d tensionSum, lambda, rhs, dx, bendRhs;
+
+  bool active() const { return !particleOf.empty(); }
+};
+
+// A sheet the blocks cover: its particles and its tension stiffness h^2 k_s (kg).
+struct GlobalSheet {
+  uint32_t particleBegin = 0, particleEnd = 0;
+  double tensionStiffness = 0;
+};
+
+// Sets what the blocks cover: the sheets' particles and edges, and the stencil range
+// [stencilBegin, stencilEnd) (all of the sheets' stencils); drops the factors.
+void buildGlobalStep(GlobalStep& g, std::span<const GlobalSheet> sheets, size_t particleCount, const EdgeStore& es,
+                     uint32_t stencilBegin, uint32_t stencilEnd);
+
+// Factors what changed since the last call (inverse masses, compliances, h) and zeroes the
+// substep's corrections and multipliers. Call at the start of every substep.
+void beginGlobalSubstep(GlobalStep& g, const ParticleStore& ps, const EdgeStore& es, const StencilStore& ss, float h);
+
+void solveTensionBlock(GlobalStep& g, const EdgeStore& es, ParticleStore& ps);
+void solveBendingBlock(GlobalStep& g, const StencilStore& ss, ParticleStore& ps, float h);
+
+}  // namespace crease
