@@ -62,11 +62,38 @@ void factorBending(GlobalStep& g, const StencilStore& ss, float h) {
   factor(g, g.bending, t);
 }
 
+// x = H^-1 b with H = P^T L D L^T P, for x, y and z in one pass over L each way (Eigen's own
+// solve passes over L once per column; L is the solve's memory traffic).
+void solve(const GlobalStep::Factor& f, const GlobalStep::Rows& b, GlobalStep::Rows& x, GlobalStep::Rows& scratch) {
+  const auto& L = f.matrixL().nestedExpression();  // strictly lower, unit diagonal implied
+  const int* start = L.outerIndexPtr();
+  const int* row = L.innerIndexPtr();
+  const double* value = L.valuePtr();
+  const auto& perm = f.permutationP().indices();
+  const auto& d = f.vectorD();
+  const Eigen::Index n = b.rows();
+  for (Eigen::Index i = 0; i < n; ++i) scratch.row(perm[i]) = b.row(i);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const Eigen::RowVector3d xj = scratch.row(j);
+    for (int p = start[j]; p < start[j + 1]; ++p) scratch.row(row[p]) -= value[p] * xj;
+  }
+  for (Eigen::Index j = 0; j < n; ++j) scratch.row(j) /= d[j];
+  for (Eigen::Index j = n; j-- > 0;) {
+    Eigen::RowVector3d xj = scratch.row(j);
+    for (int p = start[j]; p < start[j + 1]; ++p) xj -= value[p] * scratch.row(row[p]);
+    scratch.row(j) = xj;
+  }
+  for (Eigen::Index i = 0; i < n; ++i) x.row(i) = scratch.row(perm[i]);
+}
+
 }  // namespace
 
 void buildGlobalStep(GlobalStep& g, std::span<const GlobalSheet> sheets, size_t particleCount, const EdgeStore& es,
                      uint32_t stencilBegin, uint32_t stencilEnd) {
+  const int64_t factorizations = g.factorizations;
   g = GlobalStep{};
+  g.factorizations = factorizations;
+  if (sheets.empty()) return;
   g.rowOf.assign(particleCount, -1);
   std::vector<double> stiffnessOf(particleCount, 0.0);
   for (const GlobalSheet& s : sheets)
@@ -88,6 +115,7 @@ void buildGlobalStep(GlobalStep& g, std::span<const GlobalSheet> sheets, size_t 
   g.tensionSum.setZero(n, 3);
   g.rhs.setZero(n, 3);
   g.dx.setZero(n, 3);
+  g.scratch.setZero(n, 3);
   g.lambda.setZero(stencils, 3);
   g.bendRhs.setZero(stencils, 3);
 }
@@ -126,7 +154,7 @@ void solveTensionBlock(GlobalStep& g, const EdgeStore& es, ParticleStore& ps) {
   }
   for (size_t r = 0; r < g.particleOf.size(); ++r)
     if (!(g.factoredInverseMass[r] > 0)) g.rhs.row(r).setZero();
-  g.dx = g.tension->solve(g.rhs);
+  solve(*g.tension, g.rhs, g.dx, g.scratch);
   for (size_t r = 0; r < g.particleOf.size(); ++r) {
     if (!(g.factoredInverseMass[r] > 0)) continue;
     g.tensionSum.row(r) += g.dx.row(r);
@@ -159,7 +187,7 @@ void solveBendingBlock(GlobalStep& g, const StencilStore& ss, ParticleStore& ps,
       if (g.factoredInverseMass[r] > 0) g.rhs.row(r) += double(K[i]) * g.bendRhs.row(k);
     }
   }
-  g.dx = g.bending->solve(g.rhs);
+  solve(*g.bending, g.rhs, g.dx, g.scratch);
   for (size_t r = 0; r < g.particleOf.size(); ++r)
     if (!(g.factoredInverseMass[r] > 0)) g.dx.row(r).setZero();
   // dlambda = b~ - c J dx.

@@ -50,10 +50,12 @@ struct GlobalStep {
   std::vector<float> factoredInverseMass;  // per unknown, 1/kg
   std::vector<float> factoredCompliance;   // per covered stencil, m/N
   float factoredH = 0;                     // s
-  int64_t factorizations = 0;              // numeric factorizations, both blocks counted
+  int64_t factorizations = 0;              // numeric factorizations, both blocks counted, over every bake
 
-  // The substep's state and scratch (rows: unknowns, or covered stencils for lambda).
-  Eigen::MatrixX3d tensionSum, lambda, rhs, dx, bendRhs;
+  // The substep's state and scratch (rows: unknowns, or covered stencils for lambda), a row's
+  // x, y and z side by side: the solve reads each factor once for all three.
+  using Rows = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+  Rows tensionSum, lambda, rhs, dx, bendRhs, scratch;
 
   bool active() const { return !particleOf.empty(); }
 };
@@ -65,7 +67,7 @@ struct GlobalSheet {
 };
 
 // Sets what the blocks cover: the sheets' particles and edges, and the stencil range
-// [stencilBegin, stencilEnd) (all of the sheets' stencils); drops the factors.
+// [stencilBegin, stencilEnd) (all of the sheets' stencils); drops the factors (not their count).
 void buildGlobalStep(GlobalStep& g, std::span<const GlobalSheet> sheets, size_t particleCount, const EdgeStore& es,
                      uint32_t stencilBegin, uint32_t stencilEnd);
 

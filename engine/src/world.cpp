@@ -857,10 +857,7 @@ void bake(WorldState& w) {
     }
   }
   const uint32_t swept = sweptEnd(w.bendSweep);
-  if (globalCovered.empty())
-    w.globalStep = {};
-  else
-    buildGlobalStep(w.globalStep, globalCovered, w.particles.size(), w.edges, swept, uint32_t(ss.size()));
+  buildGlobalStep(w.globalStep, globalCovered, w.particles.size(), w.edges, swept, uint32_t(ss.size()));
   if (w.solver.method == SolverMethod::kJacobi) {
     const size_t n = w.particles.size();
     w.stretchAdjacency = buildJacobiAdjacency<2>(std::span<const std::array<uint32_t, 2>>(w.edges.particles), n, written);
@@ -1472,9 +1469,12 @@ static void substep(WorldState& w, float h) {
   Chebyshev chebyshev(w);
   for (int it = 0; it < w.solver.iterations; ++it) {
     chebyshev.iterate(it);
+    // Bending first: the tension block's isotropic matrix resists edges turning out of the
+    // sheet (Projective Dynamics' locking), and after the bending block it has less to undo
+    // (README "Global step").
     if (global.active()) {
-      solveTensionBlock(global, w.edges, ps);
       solveBendingBlock(global, w.stencils, ps, h);
+      solveTensionBlock(global, w.edges, ps);
     }
     solveAllTethers(w);
     if (w.solver.method == SolverMethod::kJacobi) {

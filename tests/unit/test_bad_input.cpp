@@ -205,3 +205,24 @@ TEST_CASE("bad input: mass scales name the entry and the particle", "[unit][inpu
   SheetId id;
   CHECK_THAT(world.addSheet(desc, &id).message, Contains("3 factors for 9 particles"));
 }
+
+TEST_CASE("bad input: solver.global names what it knows, and refuses plain PBD", "[unit][input][global]") {
+  CHECK_THAT(errorOf(kGood, {}, {"solver.global=\"multigrid\""}),
+             Contains("solver.global: unknown global solve 'multigrid' (known: direct, off)"));
+  CHECK_THAT(errorOf(kGood, {}, {"solver.global=\"direct\"", "solver.method=\"pbd\""}),
+             Contains("solver.global: must be \"off\" with method pbd"));
+  CHECK(errorOf(kGood, {}, {"solver.global=\"off\"", "solver.method=\"pbd\""}) == "");
+  CHECK_THAT(errorOf(kGood, {}, {"solver.global_stiffness=0"}), Contains("solver.global_stiffness: must be positive"));
+  World world;
+  SolverSettings s;
+  s.global = GlobalSolve::kDirect;
+  s.method = SolverMethod::kPbd;
+  const Status refused = world.setSolver(s);
+  CHECK(!refused.ok());
+  CHECK_THAT(refused.message, Contains("solver global must be off with method pbd"));
+  std::string err;
+  test::TempDir dir;
+  const auto file = dir.write("scene.json", kGood);
+  CHECK(test::runCli("run " + file.string() + " --set solver.global=sparse --out " + dir.path.string(), &err) == 2);
+  CHECK_THAT(err, Contains("solver.global: unknown global solve 'sparse'"));
+}
