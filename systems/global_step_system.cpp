@@ -1,5 +1,7 @@
 #include "systems/global_step_system.hpp"
 
+#include <cassert>
+
 #include "systems/bending_kernel.hpp"
 
 namespace crease {
@@ -40,6 +42,8 @@ void factor(GlobalStep& g, std::unique_ptr<GlobalStep::Factor>& f, std::vector<T
     f->analyzePattern(h);
   }
   f->factorize(h);
+  // H is symmetric positive definite by construction (M > 0 on the diagonal, c a^T a added).
+  assert(f->info() == Eigen::Success && f->permutationP().size() == n);
   ++g.factorizations;
 }
 

@@ -18,9 +18,11 @@
 // taken at the iterate, as the sweeps take it.
 //
 // Every particle of a covered sheet has an unknown; one the solver may not move (inverse mass
-// 0: pinned or driven) keeps its row with its couplings set to zero, so pins, handles and
-// damage change the matrices' values, never their pattern: they cost a numeric factorization
-// (counted), not an analysis. Solved in double, serially: the same bits at any thread count.
+// 0: pinned or driven) keeps its row with its couplings set to zero, so a handle's release,
+// damage and a new h change the matrices' values, never their pattern: a numeric
+// factorization of the block they touch (counted), not an analysis. Pins and new handles
+// rebake, and the bake analyses both blocks anew. Solved in double, serially: the same bits
+// at any thread count.
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <cstdint>

@@ -434,10 +434,8 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
       else if (name == "pbd") scene.solver.method = SolverMethod::kPbd;
       else m.fail("unknown method '" + name + "' (known: colored-gs, serial-gs, jacobi, pbd)");
     }
-    if (scene.solver.global != GlobalSolve::kOff && scene.solver.method == SolverMethod::kPbd) {
-      const std::string why = "must be \"off\" with method pbd (plain PBD has no compliance for it to honour)";
-      s.has("global") ? s["global"].fail(why) : s.fail("global: " + why);
-    }
+    if (scene.solver.global != GlobalSolve::kOff && scene.solver.method == SolverMethod::kPbd)
+      s["global"].fail("must be \"off\" with method pbd (plain PBD has no compliance for it to honour)");
   }
   const double steps = std::round(scene.duration / double(scene.dt));
   if (steps > 1e7) root.fail("duration / dt gives more than 10,000,000 steps");

@@ -779,13 +779,10 @@ static std::vector<GlobalSheet> globalSheets(const WorldState& w, std::vector<ui
   std::vector<uint8_t> coveredParticle(w.particles.size(), 0);
   for (const SheetRecord& s : w.sheets) {
     if (!s.stretchRigid(w.solver.method)) continue;
-    double mass = 0;
-    size_t free = 0;
-    for (uint32_t i = s.particleBegin; i < s.particleBegin + s.particleCount; ++i)
-      if (const float inverse = w.particles.inverseMass(i); inverse > 0) mass += 1.0 / double(inverse), ++free;
-    if (free == 0) continue;
+    double mass = 0;  // the particles' own masses: the stiffness does not depend on pins or handles
+    for (const float inverse : restInverseMasses(w, s)) mass += 1.0 / double(inverse);
     sheets.push_back({s.particleBegin, s.particleBegin + s.particleCount,
-                      double(w.solver.globalStiffness) * mass / double(free)});
+                      double(w.solver.globalStiffness) * mass / double(s.particleCount)});
     std::fill_n(coveredParticle.begin() + s.particleBegin, s.particleCount, uint8_t(1));
   }
   if (sheets.empty()) return sheets;
@@ -964,7 +961,9 @@ class Chebyshev {
   static constexpr int kFirst = 4;  // the first iterate pushed on (Wang's S; from the 2nd, 10 stress rows failed)
 
   explicit Chebyshev(WorldState& w) : w_(w) {
-    on_ = w.solver.chebyshevRho > 0 && w.solver.iterations > kFirst;
+    // Not with the global step: its blocks' multipliers and corrections would not move with
+    // the positions (not yet measured with them pushed too).
+    on_ = w.solver.chebyshevRho > 0 && w.solver.iterations > kFirst && !w.globalStep.active();
     if (!on_) return;
     for (int slot = 0; slot < 2; ++slot) {
       w.chebyshevPositions[slot].resize(w.particles.size());

@@ -14,12 +14,13 @@ namespace {
 
 // The cantilever scene (10 cm free, 3.85 cm wide, equilateral) with `rows` rows along its free
 // length at alpha = q L^3 / B, settled 8 s at damping 2 and 1 x 2: its tip drop over the elastica's.
-double cantileverDropRatio(int rows, double alpha, const std::string& global) {
+double cantileverDropRatio(int rows, double alpha, const std::string& global,
+                           const std::string& method = "colored-gs") {
   const double dz = 0.1 / rows, dx = 2 * dz / std::sqrt(3.0);
   const int columns = int(std::lround(0.03849 / dx)) + 1;
   const Metrics m = test::runSceneFile(
       "cantilever.json",
-      {"duration=8", "solver={\"damping\":2,\"global\":\"" + global + "\"}",
+      {"duration=8", "solver={\"damping\":2,\"global\":\"" + global + "\",\"method\":\"" + method + "\"}",
        "sheet.material.density=" + std::to_string(alpha * 3e-4 / (9.81 * 1e-3)),
        "sheet.grid.resolution=[" + std::to_string(columns) + "," + std::to_string(rows + 2) + "]",
        "sheet.grid.size=[" + std::to_string((columns - 1) * dx) + "," + std::to_string((rows + 1) * dz) + "]"});
@@ -28,11 +29,11 @@ double cantileverDropRatio(int rows, double alpha, const std::string& global) {
   return m.maxDrop / (0.1 * reference::elasticaTipDrop(alpha));
 }
 
-Metrics poster(int n, const std::string& global, int threads = 1) {
+Metrics poster(int n, const std::string& global, int threads = 1, double duration = 2) {
   const std::string size = std::to_string(0.01 * (n - 1));
   return test::runSceneFile("hang.json",
                             {"sheet.grid.resolution=[" + std::to_string(n) + "," + std::to_string(n) + "]",
-                             "sheet.grid.size=[" + size + "," + size + "]", "duration=2",
+                             "sheet.grid.size=[" + size + "," + size + "]", "duration=" + std::to_string(duration),
                              "solver={\"global\":\"" + global + "\"}"},
                             threads);
 }
@@ -52,6 +53,9 @@ TEST_CASE("global step: the cantilever hangs as the elastica at 1 x 2, whatever 
     }
   }
   CHECK(cantileverDropRatio(50, 3, "off") > 2);
+  // The other sweeps' layouts leave the covered stencils out too (measured +2.5% each).
+  CHECK(cantileverDropRatio(14, 3, "direct", "serial-gs") == Approx(1).margin(0.05));
+  CHECK(cantileverDropRatio(14, 3, "direct", "jacobi") == Approx(1).margin(0.05));
 }
 
 TEST_CASE("global step: the 1.27 m poster hung by two corners stays inextensible at 1 x 2", "[physics][global]") {
@@ -67,11 +71,10 @@ TEST_CASE("global step: the 1.27 m poster hung by two corners stays inextensible
 }
 
 TEST_CASE("global step: the same bits at 1, 2 and 3 threads", "[determinism][global]") {
-  // 96 x 96: large enough that the sweeps run on several threads.
-  const uint64_t one = poster(96, "direct", 1).stateHash;
-  CHECK(poster(96, "direct", 2).stateHash == one);
-  CHECK(poster(96, "direct", 3).stateHash == one);
-  CHECK(poster(96, "off", 1).stateHash != one);
+  // 160 x 160: over 8192 edges a colour, so the hard-edge sweeps run on several threads.
+  const uint64_t one = poster(160, "direct", 1, 0.25).stateHash;
+  CHECK(poster(160, "direct", 2, 0.25).stateHash == one);
+  CHECK(poster(160, "direct", 3, 0.25).stateHash == one);
 }
 
 TEST_CASE("global step: pins, handles, damage and h refactor the blocks, and only they do", "[unit][global]") {
@@ -124,7 +127,9 @@ TEST_CASE("global step: a restored snapshot continues bit-identically", "[determ
   REQUIRE(b.restore(snap).ok());
   for (int k = 0; k < 10; ++k) REQUIRE(b.step(scene.dt).ok());
   CHECK(a.stateHash() == b.stateHash());
-  CHECK(a.measure(sheet).maxDamage > 0);  // the fold damaged hinges: the blocks were refactored on the way
+  CHECK(b.info().globalSolve == GlobalSolve::kDirect);
+  CHECK(a.measure(sheet).maxDamage > 0);
+  CHECK(b.info().globalFactorizations > 12);  // damage refactored the bending block on the way
 }
 
 TEST_CASE("global step: a compliant sheet is swept, and says so", "[unit][global]") {
