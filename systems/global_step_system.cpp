@@ -9,13 +9,6 @@ namespace {
 
 using Triplet = Eigen::Triplet<double>;
 
-// The mass of unknown r: its own while the solver may move it, else 1 (its row is decoupled:
-// the solve gives it no correction).
-double massOf(const GlobalStep& g, uint32_t r) {
-  const float w = g.factoredInverseMass[r];
-  return w > 0 ? 1.0 / double(w) : 1.0;
-}
-
 // Adds c * a a^T over the unknowns of `particles` for the free ones; a fixed one's entries are
 // added as zeros, so the pattern does not depend on which particles are free.
 template <size_t N>
@@ -34,7 +27,7 @@ void addCoupling(const GlobalStep& g, const std::array<uint32_t, N>& particles, 
 
 void factor(GlobalStep& g, std::unique_ptr<GlobalStep::Factor>& f, std::vector<Triplet>& t) {
   const int n = int(g.particleOf.size());
-  for (int r = 0; r < n; ++r) t.emplace_back(r, r, massOf(g, uint32_t(r)));
+  for (int r = 0; r < n; ++r) t.emplace_back(r, r, g.mass[r]);
   GlobalStep::Matrix h(n, n);
   h.setFromTriplets(t.begin(), t.end());
   if (!f) {
@@ -61,7 +54,8 @@ void factorBending(GlobalStep& g, const StencilStore& ss, float h) {
   const double h2 = double(h) * double(h);
   for (uint32_t s = g.stencilBegin; s < g.stencilEnd; ++s) {
     const Vec4f& K = ss.K[s];
-    addCoupling<4>(g, ss.particles[s], {K[0], K[1], K[2], K[3]}, h2 / double(ss.compliance[s]), t);
+    const double c = g.bendStiffness[s - g.stencilBegin] = h2 / double(ss.compliance[s]);
+    addCoupling<4>(g, ss.particles[s], {K[0], K[1], K[2], K[3]}, c, t);
   }
   factor(g, g.bending, t);
 }
@@ -115,7 +109,9 @@ void buildGlobalStep(GlobalStep& g, std::span<const GlobalSheet> sheets, size_t 
   g.stencilEnd = stencilEnd;
   const size_t n = g.particleOf.size(), stencils = stencilEnd - stencilBegin;
   g.factoredInverseMass.assign(n, 0.0f);
+  g.mass.assign(n, 1.0);
   g.factoredCompliance.assign(stencils, 0.0f);
+  g.bendStiffness.assign(stencils, 0.0);
   g.tensionSum.setZero(n, 3);
   g.rhs.setZero(n, 3);
   g.dx.setZero(n, 3);
@@ -129,6 +125,7 @@ void beginGlobalSubstep(GlobalStep& g, const ParticleStore& ps, const EdgeStore&
   for (size_t r = 0; r < g.particleOf.size(); ++r)
     if (const float w = ps.inverseMass(g.particleOf[r]); w != g.factoredInverseMass[r]) {
       g.factoredInverseMass[r] = w;
+      g.mass[r] = w > 0 ? 1.0 / double(w) : 1.0;  // a fixed row is decoupled: any mass will do
       masses = true;
     }
   bool bending = masses || !g.bending || h != g.factoredH;
@@ -146,7 +143,7 @@ void beginGlobalSubstep(GlobalStep& g, const ParticleStore& ps, const EdgeStore&
 
 void solveTensionBlock(GlobalStep& g, const EdgeStore& es, ParticleStore& ps) {
   // rhs = -(M u_s + h^2 grad E_s(x)) over the free unknowns.
-  for (size_t r = 0; r < g.particleOf.size(); ++r) g.rhs.row(r) = -massOf(g, uint32_t(r)) * g.tensionSum.row(r);
+  for (size_t r = 0; r < g.particleOf.size(); ++r) g.rhs.row(r) = -g.mass[r] * g.tensionSum.row(r);
   for (size_t k = 0; k < g.edges.size(); ++k) {
     const auto [a, b] = es.particles[g.edges[k]];
     const Vec3d d = (ps.p(a).cast<double>() - ps.p(b).cast<double>());
@@ -166,8 +163,7 @@ void solveTensionBlock(GlobalStep& g, const EdgeStore& es, ParticleStore& ps) {
   }
 }
 
-void solveBendingBlock(GlobalStep& g, const StencilStore& ss, ParticleStore& ps, float h) {
-  const double h2 = double(h) * double(h);
+void solveBendingBlock(GlobalStep& g, const StencilStore& ss, ParticleStore& ps) {
   g.rhs.setZero();
   // b~ = -(c C_b + lambda_b) per stencil, and rhs = J^T b~ over the free unknowns.
   for (uint32_t s = g.stencilBegin; s < g.stencilEnd; ++s) {
@@ -184,8 +180,7 @@ void solveBendingBlock(GlobalStep& g, const StencilStore& ss, ParticleStore& ps,
       }
     }
     const size_t k = s - g.stencilBegin;
-    const double stiffness = h2 / double(ss.compliance[s]);
-    g.bendRhs.row(k) = -(stiffness * c.transpose() + g.lambda.row(k));
+    g.bendRhs.row(k) = -(g.bendStiffness[k] * c.transpose() + g.lambda.row(k));
     for (int i = 0; i < 4; ++i) {
       const int32_t r = g.rowOf[q[i]];
       if (g.factoredInverseMass[r] > 0) g.rhs.row(r) += double(K[i]) * g.bendRhs.row(k);
@@ -201,7 +196,7 @@ void solveBendingBlock(GlobalStep& g, const StencilStore& ss, ParticleStore& ps,
     Eigen::RowVector3d jdx = Eigen::RowVector3d::Zero();
     for (int i = 0; i < 4; ++i) jdx += double(K[i]) * g.dx.row(g.rowOf[q[i]]);
     const size_t k = s - g.stencilBegin;
-    g.lambda.row(k) += g.bendRhs.row(k) - (h2 / double(ss.compliance[s])) * jdx;
+    g.lambda.row(k) += g.bendRhs.row(k) - g.bendStiffness[k] * jdx;
   }
   for (size_t r = 0; r < g.particleOf.size(); ++r)
     if (g.factoredInverseMass[r] > 0) ps.p(g.particleOf[r]) += g.dx.row(r).transpose().cast<float>();

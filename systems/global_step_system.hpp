@@ -50,7 +50,9 @@ struct GlobalStep {
   // The factors, and the values they were factored for.
   std::unique_ptr<Factor> tension, bending;  // Eigen's factors cannot be moved: held by pointer
   std::vector<float> factoredInverseMass;  // per unknown, 1/kg
+  std::vector<double> mass;                // per unknown: 1 / factoredInverseMass (1 where fixed), kg
   std::vector<float> factoredCompliance;   // per covered stencil, m/N
+  std::vector<double> bendStiffness;       // per covered stencil: c = h^2 / alpha_b, kg
   float factoredH = 0;                     // s
   int64_t factorizations = 0;              // numeric factorizations, both blocks counted, over every bake
 
@@ -78,6 +80,6 @@ void buildGlobalStep(GlobalStep& g, std::span<const GlobalSheet> sheets, size_t 
 void beginGlobalSubstep(GlobalStep& g, const ParticleStore& ps, const EdgeStore& es, const StencilStore& ss, float h);
 
 void solveTensionBlock(GlobalStep& g, const EdgeStore& es, ParticleStore& ps);
-void solveBendingBlock(GlobalStep& g, const StencilStore& ss, ParticleStore& ps, float h);
+void solveBendingBlock(GlobalStep& g, const StencilStore& ss, ParticleStore& ps);
 
 }  // namespace crease

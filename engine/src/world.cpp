@@ -1470,9 +1470,9 @@ static void substep(WorldState& w, float h) {
     chebyshev.iterate(it);
     // Bending first: the tension block's isotropic matrix resists edges turning out of the
     // sheet (Projective Dynamics' locking), and after the bending block it has less to undo
-    // (README "Global step").
+    // (docs/global_step.md).
     if (global.active()) {
-      solveBendingBlock(global, w.stencils, ps, h);
+      solveBendingBlock(global, w.stencils, ps);
       solveTensionBlock(global, w.edges, ps);
     }
     solveAllTethers(w);
