@@ -40,6 +40,10 @@ endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
+# METIS (Debian's libmetis-dev) orders the global step's factors: nested dissection leaves a
+# grid's factor 29% to 35% sparser than AMD at 128^2 to 256^2 (docs/global_step.md).
+find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
+find_library(METIS_LIBRARY metis REQUIRED)
 
 # The library is crease::crease; its target is crease_engine because `crease` is the command line.
 add_library(crease_engine
@@ -65,7 +69,9 @@ target_include_directories(crease_engine
   PUBLIC  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/engine/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${PROJECT_SOURCE_DIR})
 # Eigen is header-only and stays inside: no public header uses it, so hosts need not have it.
-target_link_libraries(crease_engine PUBLIC TBB::tbb PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
+# METIS is linked in (a static library passes it on to the host's link line, not its headers).
+target_include_directories(crease_engine SYSTEM PRIVATE ${METIS_INCLUDE_DIR})
+target_link_libraries(crease_engine PUBLIC TBB::tbb PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen> ${METIS_LIBRARY})
 
 # The package: find_package(crease CONFIG) gives crease::crease (headers under include/crease).
 include(GNUInstallDirs)

@@ -25,6 +25,8 @@
 // at any thread count.
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
+#include <iostream>  // Eigen's MetisSupport writes to std::cerr without including it
+#include <Eigen/MetisSupport>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -36,9 +38,34 @@
 
 namespace crease {
 
+// The fill-reducing ordering of a factor: METIS's nested dissection or Eigen's approximate
+// minimum degree, whichever leaves L sparser (measured: nested dissection 29% to 35% fewer
+// nonzeros at 128^2 to 256^2, minimum degree 13% to 25% fewer on a 250-particle strip). L's
+// nonzeros are what every solve reads. Both are deterministic (METIS seeds its own generator).
+struct SparserOrdering {
+  using PermutationType = Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int>;
+  template <typename MatrixType>
+  void operator()(const MatrixType& a, PermutationType& pinv) {
+    PermutationType amd;
+    Eigen::AMDOrdering<int>()(a, amd);
+    Eigen::MetisOrdering<int>()(a, pinv);
+    if (fill(a, amd) <= fill(a, pinv)) pinv = amd;
+  }
+
+ private:
+  template <typename MatrixType>
+  static Eigen::Index fill(const MatrixType& a, const PermutationType& pinv) {
+    Eigen::SparseMatrix<double> permuted(a.rows(), a.cols());
+    permuted.selfadjointView<Eigen::Lower>() = a.template selfadjointView<Eigen::Lower>().twistedBy(pinv.inverse());
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::NaturalOrdering<int>> symbolic;
+    symbolic.analyzePattern(permuted);
+    return symbolic.matrixL().nestedExpression().nonZeros();
+  }
+};
+
 struct GlobalStep {
   using Matrix = Eigen::SparseMatrix<double>;
-  using Factor = Eigen::SimplicialLDLT<Matrix, Eigen::Lower, Eigen::AMDOrdering<int>>;
+  using Factor = Eigen::SimplicialLDLT<Matrix, Eigen::Lower, SparserOrdering>;
 
   // What the blocks cover (buildGlobalStep, from the bake).
   std::vector<int32_t> rowOf;        // per particle: its unknown, or -1

@@ -115,6 +115,33 @@ TEST_CASE("global step: pins, handles, damage and h refactor the blocks, and onl
   CHECK(factorizations() == 10);
 }
 
+TEST_CASE("global step: the sparser ordering is chosen, for a strip and for a 128 x 128 sheet", "[unit][global]") {
+  // The solves read L twice per block and iteration: its fill is their cost. Measured nonzeros of
+  // L at 128 x 128: bending 1.14 M with METIS, 1.61 M with Eigen's AMD; tension 0.49 M, 0.51 M.
+  World world;
+  SolverSettings solver;
+  solver.global = GlobalSolve::kDirect;
+  REQUIRE(world.setSolver(solver).ok());
+  SheetId sheet;
+  REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(1.27f, 128)), &sheet).ok());
+  REQUIRE(world.step(1.0f / 60).ok());
+  const GlobalStep& g = world.state().globalStep;
+  REQUIRE(g.bending);
+  REQUIRE(g.tension);
+  CHECK(g.bending->matrixL().nestedExpression().nonZeros() < 1'300'000);
+  CHECK(g.tension->matrixL().nestedExpression().nonZeros() < 500'000);
+  // The cantilever's strip (247 unknowns): AMD's 1979 and 3560 against METIS's 2260 and 4467.
+  World strip;
+  REQUIRE(strip.setSolver(solver).ok());
+  GridDesc grid = test::squareGrid(0, 0);
+  grid.sizeX = 0.03849f, grid.sizeZ = 0.1041667f, grid.resolutionX = 9, grid.resolutionZ = 26;
+  grid.pattern = GridPattern::kEquilateral;
+  REQUIRE(strip.addSheet(test::gridSheet(grid), &sheet).ok());
+  REQUIRE(strip.step(1.0f / 60).ok());
+  CHECK(strip.state().globalStep.tension->matrixL().nestedExpression().nonZeros() < 2100);
+  CHECK(strip.state().globalStep.bending->matrixL().nestedExpression().nonZeros() < 4000);
+}
+
 TEST_CASE("global step: a restored snapshot continues bit-identically", "[determinism][global]") {
   const Scene scene = loadScene(test::scenePath("seed_fold.json"), {"solver.global=\"direct\"", "duration=0.5"});
   World a, b;
