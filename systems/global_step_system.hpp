@@ -40,7 +40,7 @@ namespace crease {
 
 // The fill-reducing ordering of a factor: METIS's nested dissection or Eigen's approximate
 // minimum degree, whichever leaves L sparser (measured: nested dissection 29% to 35% fewer
-// nonzeros at 128^2 to 256^2, minimum degree 13% to 25% fewer on a 250-particle strip). L's
+// nonzeros at 128^2 to 256^2, minimum degree 12% to 20% fewer on a 250-particle strip). L's
 // nonzeros are what every solve reads. Both are deterministic (METIS seeds its own generator).
 struct SparserOrdering {
   using PermutationType = Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int>;

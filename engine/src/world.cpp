@@ -1468,9 +1468,8 @@ static void substep(WorldState& w, float h) {
   Chebyshev chebyshev(w);
   for (int it = 0; it < w.solver.iterations; ++it) {
     chebyshev.iterate(it);
-    // Bending first: the tension block's isotropic matrix resists edges turning out of the
-    // sheet (Projective Dynamics' locking), and after the bending block it has less to undo
-    // (docs/global_step.md).
+    // Bending first: at 1 x 2 the cantilever's drop depends least on the mesh this way; at
+    // larger budgets the order changes little (docs/global_step.md).
     if (global.active()) {
       solveBendingBlock(global, w.stencils, ps);
       solveTensionBlock(global, w.edges, ps);
