@@ -58,7 +58,7 @@ add_library(crease_engine
   systems/plasticity_system.cpp
   systems/self_collision_system.cpp
   systems/sweep_avx2.cpp
-  systems/diagnostics.cpp
+  engine/src/diagnostics.cpp
   systems/intersection_check.cpp
 )
 add_library(crease::crease ALIAS crease_engine)

@@ -14,11 +14,11 @@
 // (a0, a1, b0, b1): kept t_c apart along the normal of both edges at the substep's start, on
 // the side they started on, while the closest points stay inside the edges. They hold edges
 // that cross where no vertex is near a face, but cost a second hash every substep and fight
-// the seed's folded corner (README "Self-collision"), so a sheet asks for them.
+// the seed's folded corner (docs/solver.md, "Collision"), so a sheet asks for them.
 // The weights sum to zero, so between free particles linear momentum is conserved (a pinned
 // or driven one takes what it is given). Projected as a hard XPBD constraint in the
 // Gauss-Seidel sweep, serially in a fixed order (colouring the contacts every substep was
-// measured slower on the crumple: the README's Collision section). A pinned or driven vertex
+// measured slower on the crumple: docs/solver.md, "Collision"). A pinned or driven vertex
 // is not moved, but it pushes the triangle. Pairs that share a vertex, or whose vertices are
 // neighbours, are skipped: across a crease folded tighter than t_c they are closer than t_c
 // by construction, and pushing them apart would only fight the fold.

@@ -24,7 +24,7 @@
 #include "systems/bending_kernel.hpp"
 #include "systems/bending_system.hpp"
 #include "systems/box_collision_system.hpp"
-#include "systems/diagnostics.hpp"
+#include "engine/src/diagnostics.hpp"
 #include "systems/intersection_check.hpp"
 #include "systems/kinematics_system.hpp"
 #include "systems/predict_system.hpp"
@@ -1350,7 +1350,7 @@ static bool capStrain(WorldState& w, BoxPass&& lastBoxPass) {
     const bool reverse = pass % 2 == 1;
     // A pass visits everything at first, and after one that moved a quarter of the particles
     // or more (gathering their edges cost more than visiting all: 1.25x the step of a small
-    // sheet strained all over, README "Strain cap").
+    // sheet strained all over, docs/solver.md, "Strain cap").
     const bool full = !w.strainCapActiveSet || pass == 0 || cap.moved.size() * 4 >= ps.size();
     nextPass();
     excess = 0;
@@ -1363,7 +1363,7 @@ static bool capStrain(WorldState& w, BoxPass&& lastBoxPass) {
       // The edges at the particles the last pass moved, then those at the particles this one
       // moves that come later in its order, taken in that order from a bitmap of the edges left
       // to visit. An edge neither end of which has moved since its last visit would not be
-      // projected, so this pass projects what a pass over every edge would (README "Strain
+      // projected, so this pass projects what a pass over every edge would (docs/solver.md, "Strain
       // cap" says when the bits differ; tested). Reading the bitmap costs a word per 64 edges.
       const auto later = [reverse](uint32_t x, uint32_t y) { return reverse ? x < y : x > y; };  // x after y
       const auto mark = [&](uint32_t e) { cap.pending[e >> 6] |= uint64_t(1) << (e & 63); };

@@ -67,7 +67,7 @@ TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too 
   REQUIRE(seeds >= 1);
   REQUIRE(seeds <= 200);
   // With adaptive substeps, seeds 7, 64, 75 and 129 gained energy before raised steps in
-  // scenes no driver moves were bounded (README "Adaptive substeps").
+  // scenes no driver moves were bounded (docs/solver.md, "Adaptive substeps").
   enum Mode { kDefault, kAdaptive, kNoCap };
   for (const Mode mode : {kDefault, kAdaptive, kNoCap})
     for (uint64_t seed = 1; seed <= seeds; ++seed) {

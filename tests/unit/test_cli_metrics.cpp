@@ -52,7 +52,7 @@ TEST_CASE("command line: --png-every writes a numbered series and --png-at a str
 
 TEST_CASE("command line: --trace writes a row per step that agrees with the metrics", "[unit][cli]") {
   // The L shape: at its 2 x 20 without Chebyshev acceleration the edge most strained at the
-  // end is compressed, on the bottom edge below the arm's root (README "Inner corners").
+  // end is compressed, on the bottom edge below the arm's root (docs/stress.md, "Inner corners").
   test::TempDir dir;
   REQUIRE(test::runCli("run " + test::scenePath("stress/lshape.json").string() +
                        " --set solver.chebyshev_rho=0 --quiet --trace --out " + dir.path.string()) == 0);

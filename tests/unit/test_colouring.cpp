@@ -182,7 +182,7 @@ TEST_CASE("colouring: edges under a tenth of their sheet's mean are solved last,
   }
 
   // Solved after the bending sweep, they end the run 1.4% strained; in the colours they ended
-  // at 47% (README "Stress suite").
+  // at 47% (docs/solver.md, "Sliver late set").
   World run;
   CHECK(run.measure(test::runToEnd(scene, run)).maxEdgeStrain < 0.05);
 }

@@ -5,7 +5,7 @@
 // returns the model's bending energy per area of the interior stencils (those with no vertex
 // on the sheet's edge, each owning a third of its two triangles), divided by B/2 / R^2: 1 is
 // exact, and its spread over angles is the mesh's anisotropy. Used by the calibration test
-// and by tools/anisotropy (the README's chart).
+// and by tools/anisotropy (docs/accuracy.md's chart).
 #include <cmath>
 #include <stdexcept>
 

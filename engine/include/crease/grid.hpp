@@ -22,7 +22,7 @@ struct GridDesc {
   // m, finite: the middle raised this far along +y (negative: lowered), falling as
   // cos(pi u) cos(pi w) (u, w the offsets from the middle as fractions of the size) to none on
   // the edges. A sheet is never perfectly flat: a flat one crushed in its plane stores the
-  // crush until something breaks its symmetry, then snaps (README "Self-collision"). Its rest
+  // crush until something breaks its symmetry, then snaps (docs/stress.md, "The crumple"). Its rest
   // shape keeps the dome.
   float dome = 0.0f;
 };

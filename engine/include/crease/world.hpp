@@ -23,7 +23,7 @@ enum SystemFlags : uint32_t {
   kSystemPlasticity = 1u << 3,  // curvature yield moves bending strain into a stored rest angle
   kSystemDamage = 1u << 4,      // plastic events weaken the hinge: B_eff = B / (1 + gamma delta)
   kSystemSelfCollision = 1u << 5,  // layers of the sheet keep the collision thickness apart
-  // With self-collision: edge-edge pairs too, not only vertex-triangle ones (README "Self-collision")
+  // With self-collision: edge-edge pairs too, not only vertex-triangle ones (docs/solver.md, "Collision")
   kSystemSelfCollisionEdges = 1u << 6,
 };
 
@@ -56,50 +56,30 @@ struct Material {
 
 struct SolverSettings {
   int substeps = 1;                  // >= 1
-  int iterations = 2;                // >= 1; on the accuracy chart's front (README "Defaults")
+  int iterations = 2;                // >= 1; on the accuracy chart's front (docs/accuracy.md)
   SolverMethod method = SolverMethod::kColoredGaussSeidel;
   float damping = 0.0f;              // velocity damping rate, 1/s, >= 0
   float relaxation = 1.5f;           // Jacobi's relaxation factor omega, in (0, 2)
   bool vectorize = true;             // AVX2 sweeps where the CPU has them (bit-identical to scalar)
-  // Adaptive substeps (README "Adaptive substeps"), off unless maxSubstepFactor > 1: a step
-  // that ends with an edge strained more than strainLimit (|L'/L - 1|, edges with a free end
-  // that the solve holds rigid) is taken again from its start with twice the substeps, up
-  // to substeps x maxSubstepFactor, while doubling cuts the strain by a tenth or more; where
-  // it stops helping, the most is tried once if no handle or box moves in the step, and kept
-  // if it cuts the first try's strain by a tenth; otherwise the step is taken at the count
-  // before and later steps hold it until one ends under the limit (or setSolver). The next step starts from the count that held,
-  // or half of it after a step under a quarter of the limit. A step taken above `substeps`
-  // while no handle or box moves may not leave a sheet with more kinetic, gravitational and
-  // stretch energy than it started with (the sag the coarser solve left would snap back): its
-  // velocities are scaled down until it does not, all of them on a sheet pins or handles
-  // hold, and apart from its rigid motion on a free one. Costs a copy of the state and a
-  // pass over the edges a step; such a raised step sums its energy at its start and end (a
-  // pass over the particles and the compliant edges each time) and, to scale, three more over
-  // the particles.
+  // Adaptive substeps (docs/solver.md), off unless maxSubstepFactor > 1: a step that ends
+  // with a rigid edge strained more than strainLimit (|L'/L - 1|) is taken again from its
+  // start with twice the substeps, up to substeps x maxSubstepFactor, while doubling cuts the
+  // strain by a tenth. A raised step that no handle or box moves may not add energy: its
+  // velocities are scaled down until it does not. Costs a copy of the state and a pass over
+  // the edges a step.
   int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
   float strainLimit = 0.05f;         // > 0
-  // Strain cap (README "Strain cap", after Provot 1995), on by default: after each substep's
-  // iterations, an edge the solve holds rigid (as above) with a free end that is longer than
-  // (1 + strainCap) or shorter than (1 - strainCap) times its rest length is projected to that
-  // bound, the edges in turn, then the self-contacts at the particles moved and a frictionless
-  // box pass; pass after pass, alternating the edges' order, until one finds no such edge, ends
-  // with twice the excess of the one before, or the passes reach 64 or about 262,144 edge
-  // visits and self-contact reads (none in a world of more than 131,072 edges). The first pass visits every edge;
-  // later ones only the edges at particles the pass before moved (all of them again while it
-  // moved a quarter of the particles). Where a box stops part of a sheet and the rest moves on,
-  // the edges beside it stretch or crush several times over at few iterations, and the cap
-  // holds them. A substep without such an edge pays one read of the edges and is otherwise
-  // unchanged, to the bit; one where contacts keep edges outside the cap (a sheet resting on a
-  // post at 1 x 2) pays for its passes every substep. 0 turns it off.
+  // Strain cap (docs/solver.md, after Provot 1995): after each substep's iterations, a rigid
+  // edge with a free end longer than (1 + strainCap) or shorter than (1 - strainCap) times its
+  // rest length is projected to that bound, then the self-contacts and boxes at the particles
+  // moved, pass after pass, until none is outside (or the passes' budget runs out). It holds
+  // the edges an impact stretches at few iterations. A substep without such an edge pays one
+  // read of the edges and is otherwise unchanged, to the bit.
   float strainCap = 0.3f;            // in [0, 1); 0 skips it
-  // Chebyshev acceleration (README "Chebyshev acceleration", after Wang 2015), on unless
-  // chebyshevRho is 0: from the 4th iteration of a substep to the one before its last, each
-  // iterate (positions and XPBD multipliers) is pushed on past the one two before it,
-  // x = omega_k (x_hat - x_{k-2}) + x_{k-2}, omega rising from 2 / (2 - rho^2) towards the
-  // Chebyshev bound. rho estimates the iteration's spectral radius: too high and it overshoots.
-  // Costs a pass over the particles' and multipliers' state for each iteration from the 2nd
-  // to the one before the last. 0.7 is the default: at 0.85 the crumple's layers crossed
-  // (4 pairs at 16 x 48) and the hang settled slower.
+  // Chebyshev acceleration (docs/solver.md, after Wang 2015): from the 4th iteration of a
+  // substep to the one before its last, each iterate (positions and XPBD multipliers) is
+  // pushed on past the one two before it, x = omega_k (x_hat - x_{k-2}) + x_{k-2}. rho
+  // estimates the iteration's spectral radius: too high and it overshoots.
   float chebyshevRho = 0.7f;         // in [0, 1); 0 skips it (as do 4 iterations or fewer)
   GlobalSolve global = GlobalSolve::kOff;
   // The tension block's edge stiffness as beta = h^2 k_s / m, m the sheet's mean free particle

@@ -1,4 +1,4 @@
-#include "systems/diagnostics.hpp"
+#include "engine/src/diagnostics.hpp"
 
 #include <algorithm>
 #include <cmath>
