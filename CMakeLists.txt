@@ -48,6 +48,11 @@ find_library(METIS_LIBRARY metis REQUIRED)
 # The library is crease::crease; its target is crease_engine because `crease` is the command line.
 add_library(crease_engine
   engine/src/world.cpp
+  engine/src/sheets.cpp
+  engine/src/bake.cpp
+  engine/src/substep.cpp
+  engine/src/adaptive_substeps.cpp
+  engine/src/strain_cap.cpp
   engine/src/world_io.cpp
   engine/src/sheet_topology.cpp
   engine/src/grid.cpp

@@ -3,6 +3,7 @@
 #include <array>
 #include <vector>
 
+#include "ecs/field.hpp"
 #include "ecs/vec.hpp"
 
 namespace crease {
@@ -14,6 +15,13 @@ struct EdgeStore {
   // multiplier (alpha~ lambda = 0), so inextensible sheets store neither.
   std::vector<float> compliance;                   // alpha, m/N
   std::vector<float> lambda;                       // XPBD multiplier, N s^2
+
+  // f(kind, s.field...) for every field, the same field of each store given (ecs/field.hpp).
+  template <class F, class... S>
+  static void forEachField(F&& f, S&... s) {
+    f(Field::kStructure, s.particles...), f(Field::kStructure, s.restLength...);
+    f(Field::kStructure, s.compliance...), f(Field::kStructure, s.lambda...);
+  }
 
   bool compliant() const { return !compliance.empty(); }
 

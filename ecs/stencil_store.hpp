@@ -11,6 +11,7 @@
 #include <array>
 #include <vector>
 
+#include "ecs/field.hpp"
 #include "ecs/vec.hpp"
 
 namespace crease {
@@ -37,6 +38,18 @@ struct StencilStore {
   std::vector<float> damage;            // delta >= 0, never decreases
   std::vector<float> baseCompliance;    // alpha_b at delta = 0, m/N
   std::vector<uint32_t> sheet;          // owning sheet (the plastic systems run per sheet)
+
+  // f(kind, s.field...) for every field, the same field of each store given (ecs/field.hpp).
+  // Damage changes the compliance, so it is state.
+  template <class F, class... S>
+  static void forEachField(F&& f, S&... s) {
+    f(Field::kStructure, s.particles...), f(Field::kStructure, s.K...), f(Field::kState, s.compliance...);
+    f(Field::kStructure, s.lambdaX...), f(Field::kStructure, s.lambdaY...), f(Field::kStructure, s.lambdaZ...);
+    f(Field::kStructure, s.alongNormal...);
+    f(Field::kState, s.restVector...), f(Field::kStructure, s.hingeHeight...), f(Field::kState, s.plasticCurvature...);
+    f(Field::kStructure, s.restCurvature...), f(Field::kState, s.plasticIncrement...), f(Field::kState, s.damage...);
+    f(Field::kStructure, s.baseCompliance...), f(Field::kStructure, s.sheet...);
+  }
 
   bool hasRestState() const { return !restVector.empty(); }
 

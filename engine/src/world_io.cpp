@@ -149,9 +149,11 @@ Status World::restore(std::span<const std::byte> in) {
     std::vector<BoxRecord> boxRecords;
     std::vector<HandleState> handles;
   } c{w.time, w.substepsNow, w.substepsHeld, w.particles, {}, w.boxes, w.boxRecords, w.handles};
-  c.stencils.compliance = w.stencils.compliance;
-  c.stencils.restVector = w.stencils.restVector, c.stencils.plasticCurvature = w.stencils.plasticCurvature;
-  c.stencils.plasticIncrement = w.stencils.plasticIncrement, c.stencils.damage = w.stencils.damage;
+  StencilStore::forEachField(
+      [](Field kind, auto& copy, const auto& field) {
+        if (kind == Field::kState) copy = field;
+      },
+      c.stencils, w.stencils);
   size_t at = 0;
   bool ok = true;
   auto take = [&](void* p, size_t n) {
@@ -193,9 +195,11 @@ Status World::restore(std::span<const std::byte> in) {
   w.substepsNow = c.substepsNow;  // step() clamps it to the solver's range
   w.substepsHeld = c.substepsHeld != 0;
   w.particles = std::move(c.particles);
-  w.stencils.compliance.swap(c.stencils.compliance);
-  w.stencils.restVector.swap(c.stencils.restVector), w.stencils.plasticCurvature.swap(c.stencils.plasticCurvature);
-  w.stencils.plasticIncrement.swap(c.stencils.plasticIncrement), w.stencils.damage.swap(c.stencils.damage);
+  StencilStore::forEachField(
+      [](Field kind, auto& field, auto& copy) {
+        if (kind == Field::kState) field.swap(copy);
+      },
+      w.stencils, c.stencils);
   w.boxes = std::move(c.boxes);
   w.boxRecords = std::move(c.boxRecords);
   w.handles = std::move(c.handles);

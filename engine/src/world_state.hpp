@@ -213,9 +213,11 @@ inline const SheetRecord* findSheet(const WorldState& w, SheetId id) {
 // size the structure fixes (f(array)), and those whose size is stored with them (g(array)).
 template <class W, class Fixed, class Sized>
 void forEachDynamicArray(W& w, Fixed&& f, Sized&& g) {
-  f(w.particles.predicted), f(w.particles.position), f(w.particles.velocity);
-  f(w.stencils.compliance);
-  f(w.stencils.restVector), f(w.stencils.plasticCurvature), f(w.stencils.plasticIncrement), f(w.stencils.damage);
+  const auto state = [&](Field kind, auto& field) {
+    if (kind == Field::kState) f(field);
+  };
+  ParticleStore::forEachField(state, w.particles);
+  StencilStore::forEachField(state, w.stencils);
   f(w.boxes);
   for (auto& r : w.boxRecords) g(r.keys);
   for (auto& h : w.handles) f(h.releasedInverseMass), f(std::span(&h.driving, 1)), g(h.keys);
