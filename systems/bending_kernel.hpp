@@ -1,9 +1,7 @@
 #pragma once
-// Bergou's isometric (quadratic) bending model (Bergou et al. 2006, "A quadratic
-// bending model for inextensible surfaces"), used as a linear vector constraint
-// (DESIGN 1.3; Bender, Koschier, Charrier, Weber 2014 for the strain-energy view).
-// Vertex order is the StencilStore sketch: hinge (x0, x1), opposite x2 and x3.
-//
+// Bergou's isometric (quadratic) bending model (Bergou et al. 2006), used as a linear vector
+// constraint (DESIGN 1.3). Vertex order is the StencilStore sketch: hinge (x0, x1), opposite
+// x2 and x3.
 //   e0 = x1 - x0, e1 = x2 - x0, e2 = x3 - x0, e3 = x2 - x1, e4 = x3 - x1 (rest mesh)
 //   K = (c03 + c04, c01 + c02, -c01 - c03, -c02 - c04),  c0j = cot angle(e0, ej)
 //   v(x) = sum_i K_i x_i,   E(x) = 3 / (2 (A0 + A1)) |v|^2
@@ -180,17 +178,13 @@ inline bool bisectorNormal(const T* x0, const T* x1, const T* x2, const T* x3, T
   return d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > T(0);
 }
 
-// projectBending along the bisector normal m only: C_m = m . (v(x) - r), with m taken from
-// the positions before the projection and held fixed (grad_i C_m = K_i m, so the denominator
-// is projectBending's), and lambda moved along m. This is the bending of sheets whose stretch
-// is compliant. Bergou's v is the mean-curvature normal only while the deformation is
-// isometric: an in-plane deformation that is not affine gives v an in-plane part, which
-// projectBending resists as if it were bending, a stiffness the membrane does not have. On
-// an inextensible sheet that part is the stretch solve's residual (1% of the converged
-// swing's bending energy, and it helps the solve); a compliant sheet really stretches, and
-// there it held 99% (the rubbery swing, 16 x 50: it held a corner at 0.88 strained, where
-// without bending the sheet ends 5.4). With m = d / |d|: dx_i = w_i K_i dl d, dl = -(d . (v - r) + alpha~ d . lambda) /
-// (denominator |d|^2), so m is never normalised, and its sign does not matter.
+// projectBending along the bisector normal m only: C_m = m . (v(x) - r), m from the positions
+// before the projection, held fixed (grad_i C_m = K_i m: projectBending's denominator). The
+// bending of sheets whose stretch is compliant: an in-plane deformation that is not affine
+// gives v an in-plane part, which projectBending resists as a membrane stiffness the material
+// does not have (on the rubbery swing it held 99% of the bending energy). With m = d / |d|:
+// dx_i = w_i K_i dl d, dl = -(d . (v - r) + alpha~ d . lambda) / (denominator |d|^2), so m is
+// never normalised, and its sign does not matter.
 template <class T>
 inline void projectBendingAlongNormal(T* x0, T* x1, T* x2, T* x3, const T* K, const T* w, const T* restVector,
                                       T alphaTilde, T* lambda) {

@@ -1,28 +1,14 @@
 #pragma once
-// The global step (DESIGN 1.3.1): two blocks, each a sparse matrix factored once and solved
-// at the start of every iteration, carry what Gauss-Seidel moves one constraint per sweep.
-//
-// Tension block (Projective Dynamics' constant stretch matrix; Bouaziz et al. 2014), a stiff
-// spring on every edge, E_s = sum k_s/2 (|x_a - x_b| - L)^2, D the edge-difference matrix:
-//     H_s = M + h^2 k_s D^T D,   H_s dx = -(M u_s + h^2 grad E_s(x)),   u_s += dx
-// u_s is the block's own correction summed over the substep, so the block pulls back nothing
-// that the sweeps, tethers or contacts did. h^2 k_s = beta * (the sheet's mean free mass):
-// the matrix does not depend on h.
-//
-// Bending block: every Bergou constraint C_b = J x - r at once, the XPBD block update with
-// its own multipliers lambda_b, in primal form (push-through identity) over the free particles:
-//     H_b = M + J^T c J,  c = diag(h^2 / alpha_b),  b~ = -(c C_b + lambda_b)
-//     H_b dx = J^T b~,    dlambda = b~ - c J dx
-// J holds each stencil's K (one scalar matrix for x, y and z), so H_b is constant while the
-// free particles, the compliances (damage) and h are. The rest vector r = F_m(x) r_p is
-// taken at the iterate, as the sweeps take it.
-//
-// Every particle of a covered sheet has an unknown; one the solver may not move (inverse mass
-// 0: pinned or driven) keeps its row with its couplings set to zero, so a handle's release,
-// damage and a new h change the matrices' values, never their pattern: a numeric
-// factorization of the block they touch (counted), not an analysis. Pins and new handles
-// rebake, and the bake analyses both blocks anew. Solved in double, serially: the same bits
-// at any thread count.
+// The global step (DESIGN 1.3.1; docs/global_step.md): two blocks, each a sparse matrix
+// factored once and solved at the start of every iteration.
+// Tension (Projective Dynamics' stretch matrix): H_s = M + h^2 k_s D^T D,
+//     H_s dx = -(M u_s + h^2 grad E_s(x)), u_s += dx (its own correction over the substep).
+// Bending (every Bergou constraint C_b = J x - r, XPBD in primal form, multipliers lambda_b):
+//     H_b = M + J^T c J, c = diag(h^2 / alpha_b), H_b dx = J^T b~, b~ = -(c C_b + lambda_b).
+// A particle the solver may not move keeps its row with its couplings zeroed, so a release,
+// damage or a new h changes the values, never the pattern: a numeric factorization (counted).
+// Pins and new handles rebake, which analyses both anew. Double, serial: the same bits at any
+// thread count.
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <iostream>  // Eigen's MetisSupport writes to std::cerr without including it

@@ -1,29 +1,13 @@
 #pragma once
-// Self-collision (DESIGN 1.5): a vertex v and a triangle (a, b, c) of the same sheet that may
-// come closer than the collision thickness t_c during the substep become an inequality
-// between v and q = b0 a + b1 b + b2 c, the triangle's point closest to the vertex, with
-// weights w = (1, -b0, -b1, -b2) on (v, a, b, c). The closest point is found anew at every
-// projection. Over (or under) the face the vertex keeps its height n . (v - q) >= t_c, with n
-// the face's unit normal at the start of the substep on the side the vertex started on: it
-// stays on that side, pushed back, never through. Beside the face it keeps its distance
-// |v - q| >= t_c from the nearest edge, pushed along v - q, while on its own side of the
-// plane; past it, the neighbouring triangle's face pushes it back, or this face's normal if
-// the vertex started over this face. (A pair that starts closer than t_c keeps a smaller gap
-// for a while: kMaxSeparationSpeed.) With kSystemSelfCollisionEdges, two edges whose closest
-// points lie inside both become the same kind of inequality, weights (1 - s, s, t - 1, -t) on
-// (a0, a1, b0, b1): kept t_c apart along the normal of both edges at the substep's start, on
-// the side they started on, while the closest points stay inside the edges. They hold edges
-// that cross where no vertex is near a face, but cost a second hash every substep and fight
-// the seed's folded corner (docs/solver.md, "Collision"), so a sheet asks for them.
-// The weights sum to zero, so between free particles linear momentum is conserved (a pinned
-// or driven one takes what it is given). Projected as a hard XPBD constraint in the
-// Gauss-Seidel sweep, serially in a fixed order (colouring the contacts every substep was
-// measured slower on the crumple: docs/solver.md, "Collision"). A pinned or driven vertex
-// is not moved, but it pushes the triangle. Pairs that share a vertex, or whose vertices are
-// neighbours, are skipped: across a crease folded tighter than t_c they are closer than t_c
-// by construction, and pushing them apart would only fight the fold.
-// Candidates come from a spatial hash of swept boxes, bucketed by a counting sort (O(n) time
-// and memory), rebuilt every substep.
+// Self-collision (DESIGN 1.5; docs/solver.md, "Collision"): a vertex v and a triangle of the
+// same sheet that may come closer than the collision thickness t_c become an inequality
+// between v and q, the triangle's closest point, found anew at every projection. Over the face
+// v keeps n . (v - q) >= t_c on the side it started on; beside it, |v - q| >= t_c. Optional
+// edge-edge pairs (kSystemSelfCollisionEdges) keep two edges' closest points t_c apart. The
+// weights sum to zero (momentum is conserved between free particles); solved as hard XPBD
+// constraints in the sweep, serially. Pairs whose vertices are neighbours are skipped (across
+// a tight crease they are closer than t_c by construction). Candidates come from a spatial
+// hash of swept boxes (counting sort, O(n)), rebuilt every substep.
 #include <array>
 #include <cstdint>
 #include <span>

@@ -1,17 +1,11 @@
 #pragma once
-// Long-range attachments (Kim, Chentanez, Mueller 2012, "Long range attachments - a
-// method to simulate inextensible clothing in computer games"). Gauss-Seidel carries
-// tension across a sheet one constraint at a time, so a sheet hung from a few pins
-// stretches near them (the classic PBD stretchiness). An inextensible sheet can never
-// put a particle farther from a pin than its rest distance, so each free particle is
-// tied to its nearest pins by the unilateral constraint |p - a| <= L, projected onto the
-// free particle alone (the pin has w = 0). Rest distances are the ways along the rest sheet
-// (straight lines where it is flat and convex). Where the way turns round a corner of the
-// outline (an L's inner corner, a hole's), the tie to the pin lets the far side swing round
-// the corner until the straight line is that long; so such a particle is also tied to the
-// corner, |p - c| <= L, a constraint between two free particles, projected on both by their
-// masses (moving only p would drag it after a moving corner with force the corner never feels,
-// and add energy: measured on the L shape).
+// Long-range attachments (Kim, Chentanez, Mueller 2012). Gauss-Seidel carries tension across
+// a sheet one constraint at a time, so a sheet hung from a few pins stretches near them. An
+// inextensible sheet never puts a particle farther from a pin than its rest distance along the
+// sheet, so each free particle is tied to its nearest pins by |p - a| <= L, moving p alone.
+// Where the way turns round a corner of the outline, the far side could swing round it, so
+// such a particle is also tied to the corner, |p - c| <= L, moving both by their masses
+// (moving p alone would drag it after the corner with a force the corner never feels).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -80,23 +74,13 @@ struct TetherSheet {
   std::span<const std::array<uint32_t, 3>> triangles;
 };
 
-// Ties every free particle of each sheet to its two nearest pinned particles of the same
-// connected piece (a pin on another piece does not hold it), and, on a flat sheet, to the
-// last free corner its way to the nearest pin turns at. The rest distance must never be
-// shorter than the distance along the sheet, or the tether would stretch the sheet itself:
-// - a flat rest sheet whose outline is convex (one boundary loop, every boundary vertex on
-//   the inner side of every boundary edge) takes straight lines, the exact distance; its pins
-//   are subsampled to at most kMaxAnchors candidates so building stays O(n);
-// - any other sheet (holes, notches, curved or several pieces) takes shortest paths over its
-//   edges and across each hinge (the straight line between the two wings in the unfolded
-//   pair of triangles), found by a Dijkstra search from every pin at once that keeps the two
-//   nearest pins per particle. A path on the sheet is never shorter than the geodesic. On a
-//   flat sheet, paths also run straight wherever the line stays on the sheet (any-angle
-//   search), so they turn mostly at the outline's corners: at the geodesic on an L, up to
-//   about 5% longer around holes. On a
-//   curved one they keep to edges and hinges: on a regular grid at most 8.2% longer (the
-//   widest gap between the directions those offer is 45 degrees), so its tethers are that
-//   much looser.
+// Ties every free particle of each sheet to its two nearest pins on the same connected piece
+// and, on a flat sheet, to the last free corner its way to the nearest pin turns at. Rest
+// distances are never shorter than the way along the sheet, or a tether would stretch it:
+// straight lines on a flat convex sheet (pins subsampled to kMaxAnchors); otherwise shortest
+// paths over edges and across hinges (Dijkstra from every pin at once), straightened by line
+// of sight on a flat sheet (at the geodesic on an L). On a curved sheet paths keep to edges
+// and hinges: up to 8.2% longer on a regular grid, so its tethers are that much looser.
 void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, std::span<const TetherSheet> sheets,
                   TetherStore& out);
 

@@ -95,8 +95,7 @@ static bool driversMove(const WorldState& w, double t0, double t1) {
 // handle lets go. Plain PBD projects every edge whole, whatever its compliance: its edges store
 // nothing. Bending energy is left out: the quadratic model's bending vector grows with
 // in-plane strain too, and a strained sheet reads as holding hundreds of times its
-// mechanical energy there (random scene 785: 0.34 J against 0.0015), which a bound that
-// counted it would let the snap turn into motion.
+// mechanical energy there, which a bound that counted it would let the snap turn into motion.
 static double boundedEnergy(const WorldState& w, const SheetRecord& sheet) {
   const ParticleStore& ps = w.particles;
   const uint32_t begin = sheet.particleBegin, end = sheet.particleBegin + sheet.particleCount;
@@ -127,19 +126,14 @@ static void saveStepStartEnergy(WorldState& w) {
   for (size_t k = 0; k < w.sheets.size(); ++k) w.stepStartEnergy[k] = boundedEnergy(w, w.sheets[k]);
 }
 
-// A finer solve holds the edges closer to their length than the coarser one before it, so
-// where a raise follows strained steps the sag they left snaps back, and that motion is
-// energy no force put in. A step taken above the set count with no driver moving may not
-// leave a sheet with more energy than it started with, and its free particles' velocities are
-// scaled down until it does not. A sheet nothing holds (no pinned or driven particle) keeps
-// its rigid motion, the velocity of its centre of mass and its spin (omega = I^-1 L), since
-// the snap is deformation and its momentum and angular momentum are conserved: a falling
-// sheet falls as fast. A held sheet's momentum is the pins', and all of its motion is scaled.
-// Where even no motion left would not do (the snap lifted the sheet), the scaled part stops;
-// and if the sheet touched a box in the step, which can change its momentum, its rigid
-// motion is then scaled by what is left (a sheet landing flat on a floor at 8 substeps with
-// Chebyshev acceleration bounced off it, 3.8e-4 J above its start: random scene 31 with
-// adaptive substeps, under pbd).
+// A finer solve holds the edges closer to their length than the coarser one before it, so the
+// sag a coarser step left snaps back: motion no force put in. A step above the set count with no
+// driver moving may not leave a sheet with more energy than it started with: its free
+// particles' deformation velocities are scaled down until it does not. A free sheet keeps its
+// rigid motion (centre of mass velocity and spin, omega = I^-1 L: the snap conserves momentum);
+// a held sheet's momentum is the pins', and all its motion is scaled. Where stopping the
+// deformation is not enough and the sheet touched a box, which can change its momentum, its
+// rigid motion is scaled by what is left.
 static void boundRaisedStepEnergy(WorldState& w) {
   ParticleStore& ps = w.particles;
   for (size_t k = 0; k < w.sheets.size(); ++k) {

@@ -40,9 +40,7 @@ struct SheetRecord {
   // Whether the solve holds its stretch rigid: an inextensible sheet, or any sheet under plain
   // PBD, which solves every edge rigid whatever its compliance. Such a sheet has tethers and its
   // stencils project Bergou's full vector; the others bend along their normals only, their
-  // in-plane stiffness their stretch's alone (projectBendingAlongNormal). (PBD's compliant
-  // sheets used to bend along their normals without tethers: in random scene 981 a handle
-  // dragging a corner past the sheet's reach shook it, 0.036 J gained where 0.011 is allowed.)
+  // in-plane stiffness their stretch's alone (projectBendingAlongNormal).
   bool stretchRigid(SolverMethod method) const {
     return (systems & kSystemStretch) && (material.stretchCompliance == 0 || method == SolverMethod::kPbd);
   }
