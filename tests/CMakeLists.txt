@@ -40,3 +40,20 @@ foreach(mode install subdirectory)
       -DWORK=${PROJECT_BINARY_DIR}/consumer-${mode} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
   set_tests_properties("package: a host project builds and runs against crease (${mode})" PROPERTIES LABELS package)
 endforeach()
+
+# crease_view under a virtual X display with Mesa's software renderer (no GPU needed).
+find_program(XVFB_RUN xvfb-run)
+if(TARGET crease_view AND XVFB_RUN)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  foreach(check screenshot drag bad-scene no-display)
+    set(name_screenshot "viewer: seed_fold under xvfb-run writes a 1280 x 720 picture of the sheet and the panel")
+    set(name_drag "viewer: a scripted drag moves hang.json's free corner to its target, and the sheet follows")
+    set(name_bad-scene "viewer: a scene that fails to load shows its error in the window and on stderr, exit 2")
+    set(name_no-display "viewer: without a display it exits 2 with a message")
+    add_test(NAME "${name_${check}}"
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_viewer.py $<TARGET_FILE:crease_view>
+                     ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/viewer-${check} ${check})
+    # One virtual display at a time: xvfb-run -a races for a free display number.
+    set_tests_properties("${name_${check}}" PROPERTIES LABELS viewer RESOURCE_LOCK xvfb)
+  endforeach()
+endif()

@@ -19,3 +19,26 @@ if(CREASE_BUILD_TOOLS)
   add_executable(crease_embed_example examples/embed.cpp)
   target_link_libraries(crease_embed_example PRIVATE crease::crease)
 endif()
+
+# crease_view (tools/viewer): a window to fold paper by hand. Optional: built when GLFW, Dear
+# ImGui (with its GLFW and OpenGL 3 backends) and OpenGL are installed (tools/setup installs
+# them), so the library and the command line build without a display.
+if(CREASE_BUILD_TOOLS)
+  find_package(glfw3 3.3 QUIET)
+  set(OpenGL_GL_PREFERENCE GLVND)
+  find_package(OpenGL QUIET)
+  find_path(IMGUI_INCLUDE_DIR imgui.h PATH_SUFFIXES imgui)
+  find_library(IMGUI_LIBRARY imgui)
+  find_library(STB_LIBRARY stb)  # Debian's imgui takes its font rasteriser from libstb
+  if(glfw3_FOUND AND OpenGL_FOUND AND IMGUI_INCLUDE_DIR AND IMGUI_LIBRARY AND STB_LIBRARY)
+    set(CREASE_VIEWER_DEFAULT ON)
+  else()
+    set(CREASE_VIEWER_DEFAULT OFF)
+  endif()
+  option(CREASE_BUILD_VIEWER "Build crease_view (needs GLFW, Dear ImGui and OpenGL)" ${CREASE_VIEWER_DEFAULT})
+  if(CREASE_BUILD_VIEWER)
+    add_executable(crease_view viewer/main.cpp viewer/session.cpp)
+    target_include_directories(crease_view SYSTEM PRIVATE ${IMGUI_INCLUDE_DIR})
+    target_link_libraries(crease_view PRIVATE crease_scene CLI11::CLI11 ${IMGUI_LIBRARY} ${STB_LIBRARY} glfw OpenGL::GL ${CMAKE_DL_LIBS})
+  endif()
+endif()

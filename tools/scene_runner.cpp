@@ -70,23 +70,90 @@ std::string hashToHex(uint64_t h) {
   return buf;
 }
 
+MetricsRecorder::MetricsRecorder(const Scene& scene, const World& world, SheetId sheet)
+    : scene_(scene), sheet_(sheet), start_(world.measure(sheet)) {
+  const WorldInfo info = world.info();
+  m_.scene = scene.name;
+  m_.method = methodName(scene.solver.method);
+  m_.particles = info.particles;
+  m_.edges = info.edges;
+  m_.stencils = info.stencils;
+  m_.stretchColours = info.stretchColours;
+  m_.bendColours = info.bendColours;
+  m_.threads = info.threads;
+  m_.substeps = scene.solver.substeps;
+  m_.iterations = scene.solver.iterations;
+  m_.initialTotalEnergy = start_.totalEnergy;
+  stepMs_.reserve(size_t(std::max<int64_t>(0, scene.steps)));
+}
+
+StepRecord MetricsRecorder::record(const World& world, double ms, const Status& status) {
+  stepMs_.push_back(ms);
+  const StepProfile profile = world.lastStepProfile();
+  selfMs_.push_back(profile.selfCollisionMs);
+  m_.meanSubsteps += profile.substeps;
+  m_.maxSubsteps = std::max(m_.maxSubsteps, profile.substeps);
+  m_.substepRetries += profile.retries;
+  m_.energyBoundedSteps += profile.energyBounded;
+  m_.strainCapPasses += profile.strainCapPasses;
+  ++m_.steps;
+  StepRecord r;
+  r.profile = profile;
+  if (!status.ok()) {
+    m_.finite = false;
+    m_.error = "step " + std::to_string(m_.steps) + ": " + status.message;
+    return r;
+  }
+  // Diagnostics that feed the metrics only: outside the timed region.
+  if (scene_.foldLine) maxFold_ = std::max(maxFold_, world.foldAngleDeg(sheet_, *scene_.foldLine));
+  r.selfIntersections = world.selfIntersections(sheet_);
+  m_.maxSelfIntersections = std::max(m_.maxSelfIntersections, r.selfIntersections);
+  r.measures = world.measure(sheet_);
+  const SheetMeasures& now = r.measures;
+  r.mechanicalEnergyGain = now.kineticEnergy + now.potentialEnergy - start_.kineticEnergy - start_.potentialEnergy;
+  m_.maxMechanicalEnergyGain = std::max(m_.maxMechanicalEnergyGain, r.mechanicalEnergyGain);
+  m_.maxKineticEnergy = std::max(m_.maxKineticEnergy, now.kineticEnergy);
+  m_.peakEdgeStrain = std::max(m_.peakEdgeStrain, now.maxEdgeStrain);
+  m_.maxBoxPenetration = std::max(m_.maxBoxPenetration, now.boxPenetration);
+  return r;
+}
+
+Metrics MetricsRecorder::finish(const World& world) const {
+  Metrics m = m_;
+  m.msPerStep = median(stepMs_);
+  m.meanMsPerStep = std::accumulate(stepMs_.begin(), stepMs_.end(), 0.0) / double(std::max<size_t>(1, stepMs_.size()));
+  m.meanSubsteps /= double(std::max<int64_t>(1, m.steps));
+  m.selfCollisionMsPerStep = median(selfMs_);
+  const SheetMeasures end = world.measure(sheet_);
+  m.finite = m.finite && end.finite;
+  m.maxEdgeStrain = end.maxEdgeStrain;
+  m.angularMomentum = end.angularMomentum;
+  m.rmsEdgeStrain = end.rmsEdgeStrain;
+  m.bendingEnergy = end.bendingEnergy;
+  m.kineticEnergy = end.kineticEnergy;
+  m.totalEnergy = end.totalEnergy;
+  m.maxSpeed = end.maxSpeed;
+  m.maxDrop = std::max(0.0, end.maxDrop);
+  m.maxPlasticCurvature = end.maxPlasticCurvature;
+  m.maxDamage = end.maxDamage;
+  m.plasticStencils = end.plasticStencils;
+  if (scene_.foldLine && m.finite) {
+    m.foldAngleDeg = world.foldAngleDeg(sheet_, *scene_.foldLine);
+    m.maxFoldAngleDeg = maxFold_;
+  }
+  m.selfIntersections = m.finite ? world.selfIntersections(sheet_) : 0;
+  m.stateHash = world.stateHash();
+  const WorldInfo endInfo = world.info();
+  m.globalSolve = globalSolveName(endInfo.globalSolve);
+  m.globalFactorizations = endInfo.globalFactorizations;
+  return m;
+}
+
 Metrics runScene(const Scene& scene, const RunOptions& options) {
   World world;
   if (Status s = world.setThreads(options.threads); !s.ok()) throw SceneError("--threads: " + s.message);
   const SheetId sheet = buildWorld(scene, world);
-  const WorldInfo info = world.info();
-
-  Metrics m;
-  m.scene = scene.name;
-  m.method = methodName(scene.solver.method);
-  m.particles = info.particles;
-  m.edges = info.edges;
-  m.stencils = info.stencils;
-  m.stretchColours = info.stretchColours;
-  m.bendColours = info.bendColours;
-  m.threads = info.threads;
-  m.substeps = scene.solver.substeps;
-  m.iterations = scene.solver.iterations;
+  MetricsRecorder recorder(scene, world, sheet);
 
   std::vector<Vec3> positions(world.particleCount(sheet));
   std::vector<std::array<uint32_t, 3>> triangles(world.triangleCount(sheet));
@@ -105,48 +172,23 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   }
   std::vector<Image> strip;
   size_t nextPanel = 0;
-  std::vector<double> stepMs, selfMs;
-  stepMs.reserve(size_t(scene.steps));
-  double maxFold = -1;
-  const SheetMeasures start = world.measure(sheet);
-  m.initialTotalEnergy = start.totalEnergy;
   for (int64_t k = 0; k < scene.steps; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     const Status s = world.step(scene.dt);
     const auto t1 = std::chrono::steady_clock::now();
-    stepMs.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-    const StepProfile profile = world.lastStepProfile();
-    selfMs.push_back(profile.selfCollisionMs);
-    m.meanSubsteps += profile.substeps;
-    m.maxSubsteps = std::max(m.maxSubsteps, profile.substeps);
-    m.substepRetries += profile.retries;
-    m.energyBoundedSteps += profile.energyBounded;
-    m.strainCapPasses += profile.strainCapPasses;
-    m.steps = k + 1;
-    if (!s.ok()) {
-      m.finite = false;
-      m.error = "step " + std::to_string(k + 1) + ": " + s.message;
-      break;
-    }
-    // Diagnostics that feed the metrics only: outside the timed region.
-    if (scene.foldLine) maxFold = std::max(maxFold, world.foldAngleDeg(sheet, *scene.foldLine));
-    const int64_t selfIntersectionsNow = world.selfIntersections(sheet);
-    m.maxSelfIntersections = std::max(m.maxSelfIntersections, selfIntersectionsNow);
-    const SheetMeasures now = world.measure(sheet);
-    const double gain = now.kineticEnergy + now.potentialEnergy - start.kineticEnergy - start.potentialEnergy;
-    m.maxMechanicalEnergyGain = std::max(m.maxMechanicalEnergyGain, gain);
-    m.maxKineticEnergy = std::max(m.maxKineticEnergy, now.kineticEnergy);
-    m.peakEdgeStrain = std::max(m.peakEdgeStrain, now.maxEdgeStrain);
-    m.maxBoxPenetration = std::max(m.maxBoxPenetration, now.boxPenetration);
+    const StepRecord step = recorder.record(world, std::chrono::duration<double, std::milli>(t1 - t0).count(), s);
+    if (!s.ok()) break;
     if (options.writeTrace) {
+      const SheetMeasures& now = step.measures;
       const auto [a, b] = now.mostStrainedEdge;  // {0, 0} when no edge is strained at all
       const Vec3 ra = rest[a], rb = rest[b];
       char row[512];
       std::snprintf(row, sizeof row, "%lld,%.9g,%.6g,%d,%.9g,%.9g,%.9g,%u,%u,%.9g,%.9g,%.9g,%.9g,%lld,%.9g,%lld\n",
-                    static_cast<long long>(k + 1), world.time(), stepMs.back(), profile.substeps, now.kineticEnergy,
-                    gain, now.maxEdgeStrain, a, b, now.mostStrainedEdgeStrain, 0.5 * (ra.x + rb.x),
-                    0.5 * (ra.y + rb.y), 0.5 * (ra.z + rb.z), static_cast<long long>(selfIntersectionsNow),
-                    now.boxPenetration, static_cast<long long>(profile.strainCapPasses));
+                    static_cast<long long>(k + 1), world.time(), std::chrono::duration<double, std::milli>(t1 - t0).count(),
+                    step.profile.substeps, now.kineticEnergy, step.mechanicalEnergyGain, now.maxEdgeStrain, a, b,
+                    now.mostStrainedEdgeStrain, 0.5 * (ra.x + rb.x), 0.5 * (ra.y + rb.y), 0.5 * (ra.z + rb.z),
+                    static_cast<long long>(step.selfIntersections), now.boxPenetration,
+                    static_cast<long long>(step.profile.strainCapPasses));
       trace += row;
     }
     if (options.writeObj) {
@@ -170,32 +212,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     }
     if (options.progress) options.progress(k + 1, scene.steps);
   }
-  m.msPerStep = median(stepMs);
-  m.meanMsPerStep = std::accumulate(stepMs.begin(), stepMs.end(), 0.0) / double(std::max<size_t>(1, stepMs.size()));
-  m.meanSubsteps /= double(std::max<int64_t>(1, m.steps));
-  m.selfCollisionMsPerStep = median(selfMs);
-  const SheetMeasures end = world.measure(sheet);
-  m.finite = m.finite && end.finite;
-  m.maxEdgeStrain = end.maxEdgeStrain;
-  m.angularMomentum = end.angularMomentum;
-  m.rmsEdgeStrain = end.rmsEdgeStrain;
-  m.bendingEnergy = end.bendingEnergy;
-  m.kineticEnergy = end.kineticEnergy;
-  m.totalEnergy = end.totalEnergy;
-  m.maxSpeed = end.maxSpeed;
-  m.maxDrop = std::max(0.0, end.maxDrop);
-  m.maxPlasticCurvature = end.maxPlasticCurvature;
-  m.maxDamage = end.maxDamage;
-  m.plasticStencils = end.plasticStencils;
-  if (scene.foldLine && m.finite) {
-    m.foldAngleDeg = world.foldAngleDeg(sheet, *scene.foldLine);
-    m.maxFoldAngleDeg = maxFold;
-  }
-  m.selfIntersections = m.finite ? world.selfIntersections(sheet) : 0;
-  m.stateHash = world.stateHash();
-  const WorldInfo endInfo = world.info();
-  m.globalSolve = globalSolveName(endInfo.globalSolve);
-  m.globalFactorizations = endInfo.globalFactorizations;
+  const Metrics m = recorder.finish(world);
 
   if (options.out) {
     if (options.writePng) {

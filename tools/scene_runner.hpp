@@ -55,6 +55,32 @@ struct Metrics {
   std::string error;  // why the run stopped early (non-finite state), empty otherwise
 };
 
+// One step's figures, as MetricsRecorder::record measured them (measures and the counts are
+// left zero after a step that failed).
+struct StepRecord {
+  StepProfile profile;
+  SheetMeasures measures;
+  double mechanicalEnergyGain = 0;  // kinetic + gravitational over the run's start, J
+  int64_t selfIntersections = 0;
+};
+
+// Gathers a run's metrics step by step (runScene's, and the viewer's): built once the world
+// holds the scene, told of every step, and asked for the metrics at the end.
+class MetricsRecorder {
+ public:
+  MetricsRecorder(const Scene& scene, const World& world, SheetId sheet);
+  StepRecord record(const World& world, double stepMs, const Status& status);
+  Metrics finish(const World& world) const;
+
+ private:
+  const Scene& scene_;
+  SheetId sheet_;
+  SheetMeasures start_;
+  Metrics m_;
+  std::vector<double> stepMs_, selfMs_;
+  double maxFold_ = -1;
+};
+
 // Throws SceneError if the scene cannot be built. A run that becomes non-finite returns
 // metrics with finite = false and the error set.
 Metrics runScene(const Scene& scene, const RunOptions& options);
