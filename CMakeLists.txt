@@ -51,7 +51,6 @@ add_library(crease_engine
   engine/src/sheets.cpp
   engine/src/bake.cpp
   engine/src/substep.cpp
-  engine/src/adaptive_substeps.cpp
   engine/src/strain_cap.cpp
   engine/src/world_io.cpp
   engine/src/sheet_topology.cpp

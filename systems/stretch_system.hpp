@@ -25,7 +25,7 @@ inline void solveStretch(EdgeStore& es, ParticleStore& ps, size_t begin, size_t 
 }
 
 // Whether edge e has a free end and the solve holds it rigid: inextensible, or any edge with
-// `rigid` (plain PBD solves them all so). Adaptive substeps and the strain cap watch these.
+// `rigid` (plain PBD solves them all so). The strain cap watches these.
 inline bool heldRigid(const EdgeStore& es, const ParticleStore& ps, size_t e, bool rigid) {
   const auto [a, b] = es.particles[e];
   return (rigid || !es.compliant() || es.compliance[e] == 0) && ps.predicted[a][3] + ps.predicted[b][3] != 0;
@@ -50,20 +50,6 @@ inline float capEdge(const EdgeStore& es, ParticleStore& ps, size_t e, float cap
   if (bound == length || !(length > 1e-12f)) return 0;
   projectDistance<float>(p[a].data(), p[b].data(), p[a][3], p[b][3], bound, 0.0f, 0.0f);
   return std::abs(length - bound);
-}
-
-// max |L'/L - 1| over the edges [begin, end) heldRigid picks: what adaptive substeps watch
-// (World::step). A non-finite length gives NaN, which wins: a try that blew up is not taken
-// for a calm one.
-inline float maxStrainOf(const EdgeStore& es, const ParticleStore& ps, size_t begin, size_t end, bool rigid) {
-  float worst = 0;
-  for (size_t e = begin; e < end; ++e) {
-    if (!heldRigid(es, ps, e, rigid)) continue;
-    const auto [a, b] = es.particles[e];
-    const float strain = std::abs((ps.position[a] - ps.position[b]).norm() / es.restLength[e] - 1.0f);
-    if (!(strain <= worst)) worst = strain;
-  }
-  return worst;
 }
 
 // The same sweep eight constraints at a time with AVX2, bit-identical to solveStretch.

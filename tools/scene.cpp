@@ -390,8 +390,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
 
   if (root.has("solver")) {
     const Field s = root["solver"];
-    s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "max_substep_factor",
-              "strain_limit", "strain_cap", "chebyshev_rho", "global", "global_stiffness"});
+    s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "strain_cap", "chebyshev_rho", "global", "global_stiffness"});
     if (s.has("relaxation")) {
       const double omega = s["relaxation"].positive();
       if (omega >= 2) s["relaxation"].fail("must be below 2");
@@ -404,8 +403,6 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     if (s.has("dt")) scene.dt = float(s["dt"].positive());
     if (s.has("substeps")) scene.solver.substeps = int(s["substeps"].integer(1, 100000));
     if (s.has("iterations")) scene.solver.iterations = int(s["iterations"].integer(1, 100000));
-    if (s.has("max_substep_factor")) scene.solver.maxSubstepFactor = int(s["max_substep_factor"].integer(1, 1024));
-    if (s.has("strain_limit")) scene.solver.strainLimit = float(s["strain_limit"].positive());
     if (s.has("strain_cap")) {
       const Field cap = s["strain_cap"];
       scene.solver.strainCap = float(cap.nonNegative());

@@ -91,10 +91,6 @@ StepRecord MetricsRecorder::record(const World& world, double ms, const Status& 
   stepMs_.push_back(ms);
   const StepProfile profile = world.lastStepProfile();
   selfMs_.push_back(profile.selfCollisionMs);
-  m_.meanSubsteps += profile.substeps;
-  m_.maxSubsteps = std::max(m_.maxSubsteps, profile.substeps);
-  m_.substepRetries += profile.retries;
-  m_.energyBoundedSteps += profile.energyBounded;
   m_.strainCapPasses += profile.strainCapPasses;
   ++m_.steps;
   StepRecord r;
@@ -122,7 +118,6 @@ Metrics MetricsRecorder::finish(const World& world) const {
   Metrics m = m_;
   m.msPerStep = median(stepMs_);
   m.meanMsPerStep = std::accumulate(stepMs_.begin(), stepMs_.end(), 0.0) / double(std::max<size_t>(1, stepMs_.size()));
-  m.meanSubsteps /= double(std::max<int64_t>(1, m.steps));
   m.selfCollisionMsPerStep = median(selfMs_);
   const SheetMeasures end = world.measure(sheet_);
   m.finite = m.finite && end.finite;
@@ -244,10 +239,6 @@ std::string metricsToJson(const Metrics& m) {
   j["global_factorizations"] = m.globalFactorizations;
   j["ms_per_step"] = m.msPerStep;
   j["mean_ms_per_step"] = m.meanMsPerStep;
-  j["mean_substeps"] = m.meanSubsteps;
-  j["max_substeps"] = m.maxSubsteps;
-  j["substep_retries"] = m.substepRetries;
-  j["energy_bounded_steps"] = m.energyBoundedSteps;
   j["strain_cap_passes"] = m.strainCapPasses;
   j["self_collision_ms_per_step"] = m.selfCollisionMsPerStep;
   j["finite"] = m.finite;

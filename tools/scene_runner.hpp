@@ -28,12 +28,7 @@ struct Metrics {
   int stretchColours = 0, bendColours = 0, threads = 1, substeps = 1, iterations = 1;
   int64_t steps = 0;         // steps taken
   double msPerStep = 0;      // median over steps of World::step alone
-  // Means over steps: with adaptive substeps the costly steps are few, and a median hides them.
-  // A step's substeps are the count it settled on (its tries ran more: see the time).
-  double meanMsPerStep = 0, meanSubsteps = 0;
-  int maxSubsteps = 0;       // the most substeps a step settled on
-  int64_t substepRetries = 0;  // StepProfile::retries summed over the run
-  int64_t energyBoundedSteps = 0;  // steps whose velocities the energy bound scaled (StepProfile::energyBounded)
+  double meanMsPerStep = 0;  // the mean beside the median: a few costly steps hide in a median
   int64_t strainCapPasses = 0;     // StepProfile::strainCapPasses summed over the run
   double selfCollisionMsPerStep = 0;  // median over steps of its self-collision broad and narrow phase
   bool finite = true;

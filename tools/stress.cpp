@@ -171,15 +171,13 @@ StressOutcome runStress(const Scene& scene, const StressLimits& limits, const Ru
 
 StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
                         const StressLimits& limits, const RunOptions& options) {
-  // "METHOD+adaptive": the method with adaptive substeps (kStressSubstepFactor); "METHOD+nocap":
-  // without the strain cap; "METHOD+nochebyshev": without Chebyshev acceleration. Any may
-  // come first.
+  // "METHOD+nocap": without the strain cap; "METHOD+nochebyshev": without Chebyshev
+  // acceleration. Either may come first.
   std::string name = method;
   for (bool more = true; more;) {
     more = false;
     for (const auto& [tail, setting] :
-         {std::pair<std::string, std::string>{"+adaptive", "solver.max_substep_factor=" + std::to_string(kStressSubstepFactor)},
-          {"+nocap", "solver.strain_cap=0"},
+         {std::pair<std::string, std::string>{"+nocap", "solver.strain_cap=0"},
           {"+nochebyshev", "solver.chebyshev_rho=0"}})
       if (name.size() > tail.size() && name.ends_with(tail)) {
         name.resize(name.size() - tail.size());
@@ -191,7 +189,7 @@ StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::str
   return runStress(loadScene(scene, overrides), limits, options);
 }
 
-std::string randomSceneJson(uint64_t seed, int substepFactor, bool strainCap, bool chebyshev) {
+std::string randomSceneJson(uint64_t seed, bool strainCap, bool chebyshev) {
   Random r{seed};
   Json s;
   s["name"] = "random_" + std::to_string(seed);
@@ -288,7 +286,6 @@ std::string randomSceneJson(uint64_t seed, int substepFactor, bool strainCap, bo
                  {"iterations", r.integer(1, 30)},
                  {"method", methods[r.integer(0, 3)]},
                  {"damping", r.chance(0.5) ? 0.0 : r.uniform(0.0, 5.0)}};
-  if (substepFactor > 1) s["solver"]["max_substep_factor"] = substepFactor;
   if (!strainCap) s["solver"]["strain_cap"] = 0;
   if (!chebyshev) s["solver"]["chebyshev_rho"] = 0;
   s["duration"] = dt * r.integer(10, 40);

@@ -61,21 +61,15 @@ struct StressOutcome {
   std::vector<std::string> survival;  // against kSurvivalLimits
 };
 
-// The most adaptive substeps the stress tools allow, as a multiple of a scene's own.
-constexpr int kStressSubstepFactor = 16;
-
-// Runs a scene (with `method` as its solver method unless empty; "METHOD+adaptive" also
-// turns on adaptive substeps, up to kStressSubstepFactor times the scene's, "METHOD+nocap"
-// turns the strain cap off, and "METHOD+nochebyshev" turns Chebyshev acceleration off) and
-// checks it.
+// Runs a scene (with `method` as its solver method unless empty; "METHOD+nocap" turns the
+// strain cap off, and "METHOD+nochebyshev" Chebyshev acceleration) and checks it.
 StressOutcome runStress(const std::filesystem::path& scene, std::vector<std::string> overrides, const std::string& method,
                         const StressLimits& limits, const RunOptions& options);
 StressOutcome runStress(const Scene& scene, const StressLimits& limits, const RunOptions& options);
 
 // A random scene (sheet, material, pins, boxes, handles, solver) within the valid ranges,
-// the same for the same seed on every machine, as scene JSON; a substepFactor over 1 turns
-// on adaptive substeps, up to that many times the scene's own; strainCap false turns the
-// strain cap off; chebyshev false turns Chebyshev acceleration off.
-std::string randomSceneJson(uint64_t seed, int substepFactor = 1, bool strainCap = true, bool chebyshev = true);
+// the same for the same seed on every machine, as scene JSON; strainCap false turns the strain
+// cap off; chebyshev false turns Chebyshev acceleration off.
+std::string randomSceneJson(uint64_t seed, bool strainCap = true, bool chebyshev = true);
 
 }  // namespace crease

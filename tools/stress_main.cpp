@@ -15,18 +15,16 @@ int main(int argc, char** argv) {
   std::vector<std::string> methods{"colored-gs"};
   int threads = 1, randomCount = 0;
   uint64_t seed = 1;
-  bool adaptive = false, nocap = false, nochebyshev = false;
+  bool nocap = false, nochebyshev = false;
   app.add_option("--suite", suite, "the suite file");
   app.add_option("--methods", methods,
-                 "solver methods, one column each (the first is the one that must pass); METHOD+adaptive adds "
-                 "adaptive substeps (up to 16x), METHOD+nocap turns the strain cap off, METHOD+nochebyshev turns "
-                 "Chebyshev acceleration off")
+                 "solver methods, one column each (the first is the one that must pass); METHOD+nocap turns the "
+                 "strain cap off, METHOD+nochebyshev turns Chebyshev acceleration off")
       ->delimiter(',');
   app.add_option("--table", table, "write the markdown table here");
   app.add_option("--threads", threads, "worker threads")->check(CLI::Range(0, 4096));
   app.add_option("--random", randomCount, "run this many random scenes instead of the suite")->check(CLI::Range(0, 1 << 30));
   app.add_option("--seed", seed, "the first random scene's seed");
-  app.add_flag("--adaptive", adaptive, "random scenes with adaptive substeps on (up to 16x their own)");
   app.add_flag("--nocap", nocap, "random scenes with the strain cap off");
   app.add_flag("--nochebyshev", nochebyshev, "random scenes without Chebyshev acceleration");
   try {
@@ -42,14 +40,13 @@ int main(int argc, char** argv) {
     bool ok = true;
     if (randomCount > 0) {
       for (uint64_t s = seed; s < seed + uint64_t(randomCount); ++s) {
-        const std::string text = crease::randomSceneJson(s, adaptive ? crease::kStressSubstepFactor : 1, !nocap,
-                                                         !nochebyshev);
+        const std::string text = crease::randomSceneJson(s, !nocap, !nochebyshev);
         const auto outcome = crease::runStress(crease::parseScene(text, "random_" + std::to_string(s) + ".json"),
                                                crease::kSurvivalLimits, options);
         if (outcome.survival.empty()) continue;
         ok = false;
         std::cout << "random scene, seed " << s << " (replay: crease_stress --random 1 --seed " << s
-                  << (adaptive ? " --adaptive" : "") << (nocap ? " --nocap" : "") << (nochebyshev ? " --nochebyshev" : "") << "): " << crease::joinFailures(outcome.survival) << "\n"
+                  << (nocap ? " --nocap" : "") << (nochebyshev ? " --nochebyshev" : "") << "): " << crease::joinFailures(outcome.survival) << "\n"
                   << text << "\n";
       }
       std::cout << randomCount << " random scenes from seed " << seed << (ok ? ": all survive\n" : ": some failed\n");
@@ -74,9 +71,6 @@ int main(int argc, char** argv) {
         const auto outcome = crease::runStress(row.scene, row.overrides, methods[k], row.limits, options);
         char peak[80];
         std::snprintf(peak, sizeof peak, " (peak strain %.2g)", outcome.metrics.peakEdgeStrain);
-        if (outcome.metrics.maxSubsteps > outcome.metrics.substeps)  // adaptive substeps rose
-          std::snprintf(peak, sizeof peak, " (peak strain %.2g; %.3g substeps a step, up to %d)",
-                        outcome.metrics.peakEdgeStrain, outcome.metrics.meanSubsteps, outcome.metrics.maxSubsteps);
         std::string cell = outcome.failures.empty() ? std::string("pass") + peak : crease::joinFailures(outcome.failures);
         if (!outcome.failures.empty() && outcome.survival.empty()) cell += " (survives)";
         if (k == 0) {

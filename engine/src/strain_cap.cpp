@@ -19,11 +19,6 @@ static void pushOutOfBoxes(WorldState& w, ForEachParticle&& forEachParticle) {
       findBoxContact(w.particles, i, w.boxes[b], b, w.boxes[b].min, w.boxes[b].max, radius, 0.0f, w.contacts);
     });
   solveBoxContacts(w.particles, w.contacts, w.boxes);
-  // The solve or the strain cap dragged these particles into a box: their sheets touched it
-  // (boundRaisedStepEnergy).
-  if (!w.touchedBox.empty())
-    for (const BoxContact& c : w.contacts)
-      if (const uint32_t k = sheetOfParticle(w, c.particle); k < w.touchedBox.size()) w.touchedBox[k] = 1;
 }
 
 void lastBoxPass(WorldState& w) {

@@ -146,10 +146,8 @@ static void collideWithBoxes(WorldState& w) {
     for (size_t k = 0; k < w.sheets.size(); ++k) {
       const SheetRecord& s = w.sheets[k];
       if (!(s.systems & kSystemBoxCollision)) continue;
-      const size_t before = w.contacts.size();
       findBoxContacts(w.particles, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
                       s.material.collisionThickness, 0.5f * s.material.thickness, s.material.friction, w.contacts);
-      if (w.contacts.size() > before && k < w.touchedBox.size()) w.touchedBox[k] = 1;
       ++w.profile.boxCollisionPasses;
     }
   w.profile.boxContacts = w.contacts.size();

@@ -60,9 +60,6 @@ Status World::setSolver(const SolverSettings& s) {
       s.method != SolverMethod::kJacobi && s.method != SolverMethod::kPbd)
     return invalid("unknown solver method");
   if (!(s.relaxation > 0 && s.relaxation < 2)) return invalid("solver relaxation must be in (0, 2)");
-  if (s.maxSubstepFactor < 1 || s.maxSubstepFactor > 1024)
-    return invalid("solver max_substep_factor must be in [1, 1024]");
-  if (!(std::isfinite(s.strainLimit) && s.strainLimit > 0)) return invalid("solver strain_limit must be positive and finite");
   if (!(s.strainCap >= 0 && s.strainCap < 1)) return invalid("solver strain_cap must be in [0, 1)");
   if (!(s.chebyshevRho >= 0 && s.chebyshevRho < 1)) return invalid("solver chebyshev_rho must be in [0, 1)");
   if (s.global != GlobalSolve::kOff && s.global != GlobalSolve::kDirect) return invalid("unknown solver global");
@@ -78,7 +75,6 @@ Status World::setSolver(const SolverSettings& s) {
     state_->chebyshevLambda = {};
   }
   state_->solver = s;
-  state_->substepsHeld = 0;  // new settings may help where the old ones did not
   return Status::success();
 }
 
@@ -238,12 +234,8 @@ Status World::step(float dt) {
   if (w.needsBake) bake(w);
   w.profile = {};
   auto run = [&] {
-    if (w.solver.maxSubstepFactor == 1) {
-      w.profile.substeps = w.solver.substeps;
-      for (int s = 0; s < w.solver.substeps; ++s) substep(w, dt / float(w.solver.substeps));
-    } else {
-      w.profile.substeps = adaptiveStep(w, dt);
-    }
+    w.profile.substeps = w.solver.substeps;
+    for (int s = 0; s < w.solver.substeps; ++s) substep(w, dt / float(w.solver.substeps));
   };
   if (w.arena)
     w.arena->execute(run);

@@ -91,8 +91,6 @@ void forRange(const WorldState& w, size_t n, F&& body) {
 
 // One substep of DESIGN 1.1 (substep.cpp).
 void substep(WorldState& w, float h);
-// A step of adaptive substeps; returns the substeps it settled on (adaptive_substeps.cpp).
-int adaptiveStep(WorldState& w, float dt);
 // The strain cap's passes after a substep's iterations; returns whether any ran, each ending
 // with the last box pass (strain_cap.cpp).
 bool capStrain(WorldState& w);

@@ -37,7 +37,7 @@ uint64_t structureHash(const WorldState& w) {
 
 struct SnapshotHeader {
   char magic[4] = {'C', 'R', 'S', 'N'};
-  uint32_t version = 2;  // 2: the adaptive substeps' count and hold follow the time
+  uint32_t version = 3;  // 3: adaptive substeps (and their count and hold after the time) are gone
   uint64_t payloadSize = 0, structure = 0, payloadHash = 0;
 };
 
@@ -50,8 +50,6 @@ std::vector<std::byte> serialize(WorldState& w) {
     if (n) std::memcpy(out.data() + at, p, n);
   };
   append(&w.time, sizeof w.time);
-  append(&w.substepsNow, sizeof w.substepsNow);
-  append(&w.substepsHeld, sizeof w.substepsHeld);
   const auto fixed = [&](const auto& v) { append(v.data(), v.size() * sizeof(v[0])); };
   const auto sized = [&](const auto& v) {
     const uint64_t n = v.size();
@@ -108,7 +106,7 @@ Status World::copyVertices(SheetId id, std::span<float> out, size_t stride, size
 size_t World::snapshotSize() const {
   WorldState& w = *state_;
   if (w.needsBake) bake(w);  // as serialize does (the size does not depend on the order)
-  size_t n = sizeof(SnapshotHeader) + sizeof(w.time) + sizeof(w.substepsNow) + sizeof(w.substepsHeld);
+  size_t n = sizeof(SnapshotHeader) + sizeof(w.time);
   const auto fixed = [&](const auto& v) { n += v.size() * sizeof(v[0]); };
   forEachDynamicArray(w, fixed, [&](const auto& v) { n += sizeof(uint64_t), fixed(v); });
   return n;
@@ -142,13 +140,12 @@ Status World::restore(std::span<const std::byte> in) {
   // Read into a copy, then swap it in: a bad buffer leaves the world as it was.
   struct Copy {
     double time;
-    int32_t substepsNow, substepsHeld;
     ParticleStore particles;
     StencilStore stencils;
     std::vector<BoxState> boxes;
     std::vector<BoxRecord> boxRecords;
     std::vector<HandleState> handles;
-  } c{w.time, w.substepsNow, w.substepsHeld, w.particles, {}, w.boxes, w.boxRecords, w.handles};
+  } c{w.time, w.particles, {}, w.boxes, w.boxRecords, w.handles};
   StencilStore::forEachField(
       [](Field kind, auto& copy, const auto& field) {
         if (kind == Field::kState) copy = field;
@@ -162,8 +159,6 @@ Status World::restore(std::span<const std::byte> in) {
     at += ok ? n : 0;
   };
   take(&c.time, sizeof c.time);
-  take(&c.substepsNow, sizeof c.substepsNow);
-  take(&c.substepsHeld, sizeof c.substepsHeld);
   const auto fixed = [&](auto&& v) { take(v.data(), v.size() * sizeof(v[0])); };
   const auto sized = [&](auto& v) {
     uint64_t n = 0;
@@ -192,8 +187,6 @@ Status World::restore(std::span<const std::byte> in) {
       if (!std::isfinite((*keys)[k].time) || !(*keys)[k].offset.allFinite() || (k > 0 && (*keys)[k].time < (*keys)[k - 1].time))
         return invalid("snapshot keyframes are malformed");
   w.time = c.time;
-  w.substepsNow = c.substepsNow;  // step() clamps it to the solver's range
-  w.substepsHeld = c.substepsHeld != 0;
   w.particles = std::move(c.particles);
   StencilStore::forEachField(
       [](Field kind, auto& field, auto& copy) {

@@ -138,15 +138,7 @@ class WorldState {
 
   Vec3f gravity{0.0f, -9.81f, 0.0f};
   SolverSettings solver;
-  // Substeps the next step starts from (adaptive substeps; 0 until the first step), and
-  // whether it may try more: part of the dynamic state, so a snapshot carries them.
-  int32_t substepsNow = 0;
-  int32_t substepsHeld = 0;  // 1: doubling stopped helping; no more tries until a step ends under the limit
-  std::vector<float> strainScratch;  // one maximum per block of edges
   StrainCapScratch strainCap;        // built the first time the cap passes again after a bake
-  std::vector<std::byte> stepStart;   // the dynamic state at the step's start (adaptive substeps)
-  std::vector<double> stepStartEnergy;  // J, each sheet's at the step's start (adaptive substeps' energy bound)
-  std::vector<uint8_t> touchedBox;      // 1: a box contact was found for the sheet in the step's try so far
   int threads = 1;
   size_t maxParticles = 4'000'000;
   double time = 0.0;
@@ -206,9 +198,9 @@ inline const SheetRecord* findSheet(const WorldState& w, SheetId id) {
   return d == IdSlots::kFree ? nullptr : &w.sheets[d];
 }
 
-// Everything a step changes that outlives it, in one list: what a snapshot holds, and what
-// adaptive substeps keep to take a step again (with the time beside it). The arrays whose
-// size the structure fixes (f(array)), and those whose size is stored with them (g(array)).
+// Everything a step changes that outlives it, in one list: what a snapshot holds (with the
+// time beside it). The arrays whose size the structure fixes (f(array)), and those whose size
+// is stored with them (g(array)).
 template <class W, class Fixed, class Sized>
 void forEachDynamicArray(W& w, Fixed&& f, Sized&& g) {
   const auto state = [&](Field kind, auto& field) {

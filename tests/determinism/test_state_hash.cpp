@@ -33,19 +33,6 @@ TEST_CASE("determinism: state_hash is identical at 1, 2, 3 and 8 threads", "[det
   }
 }
 
-TEST_CASE("determinism: adaptive substeps rise the same way at 1, 2 and 3 threads", "[determinism]") {
-  // A 96^2 drape at 10 steps a second strains beyond the limit: the substeps rise.
-  const std::vector<std::string> strained = {"duration=0.5", "sheet.grid.resolution=[96,96]", "solver.dt=0.1",
-                                             "solver.max_substep_factor=16"};
-  const Metrics one = test::runSceneFile("drape.json", strained, 1);
-  CHECK(one.maxSubsteps > one.substeps);
-  for (int threads : {2, 3}) {
-    const Metrics many = test::runSceneFile("drape.json", strained, threads);
-    CHECK(many.stateHash == one.stateHash);
-    CHECK(many.meanSubsteps == one.meanSubsteps);
-  }
-}
-
 TEST_CASE("determinism: ties round a slot's corners give the same bits at 1, 2 and 3 threads", "[determinism]") {
   // A 256^2 sheet with a slot across 80% of it, hung by its top edge: the ways to the pins
   // from below the slot turn at its upper corners (and at particles where lines of sight

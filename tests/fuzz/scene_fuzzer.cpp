@@ -16,7 +16,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     crease::buildWorld(scene, world);
     scene.solver.substeps = std::min(scene.solver.substeps, 4);
     scene.solver.iterations = std::min(scene.solver.iterations, 10);
-    scene.solver.maxSubstepFactor = std::min(scene.solver.maxSubstepFactor, 4);
     world.setSolver(scene.solver);
     world.step(scene.dt);
   } catch (const crease::SceneError&) {

@@ -56,8 +56,7 @@ TEST_CASE("stress: rows 13 to the last of the suite: the default method passes e
   checkSuiteRows(12, SIZE_MAX);
 }
 
-TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too and without the strain cap (a "
-          "failure names its seed)",
+TEST_CASE("stress: 200 seeded random scenes survive, and without the strain cap too (a failure names its seed)",
           "[stress][random]") {
   RunOptions options;
   // .ci/run's ASan + UBSan pass runs the first CREASE_RANDOM_SCENES of them: the plain build ran
@@ -66,20 +65,17 @@ TEST_CASE("stress: 200 seeded random scenes survive, with adaptive substeps too 
   const uint64_t seeds = count ? std::strtoull(count, nullptr, 10) : 200;
   REQUIRE(seeds >= 1);
   REQUIRE(seeds <= 200);
-  // With adaptive substeps, seeds 7, 64, 75 and 129 gained energy before raised steps in
-  // scenes no driver moves were bounded (docs/solver.md, "Adaptive substeps").
-  enum Mode { kDefault, kAdaptive, kNoCap };
-  for (const Mode mode : {kDefault, kAdaptive, kNoCap})
+  for (const bool cap : {true, false})
     for (uint64_t seed = 1; seed <= seeds; ++seed) {
-      const std::string text = randomSceneJson(seed, mode == kAdaptive ? kStressSubstepFactor : 1, mode != kNoCap);
+      const std::string text = randomSceneJson(seed, cap);
       const StressOutcome outcome =
           runStress(parseScene(text, "random_" + std::to_string(seed) + ".json"), kSurvivalLimits, options);
       INFO("seed " << seed << " (replay: crease_stress --random 1 --seed " << seed
-                   << (mode == kAdaptive ? " --adaptive" : mode == kNoCap ? " --nocap" : "") << "): "
+                   << (cap ? "" : " --nocap") << "): "
                    << joinFailures(outcome.survival) << "\n" << text);
       CHECK(outcome.survival.empty());
     }
-  const std::string plain = randomSceneJson(7), uncapped = randomSceneJson(7, 1, false);
+  const std::string plain = randomSceneJson(7), uncapped = randomSceneJson(7, false);
   CHECK(plain.find("strain_cap") == std::string::npos);  // the default
   CHECK(uncapped.find("\"strain_cap\": 0") != std::string::npos);
   CHECK(randomSceneJson(7) == randomSceneJson(7));

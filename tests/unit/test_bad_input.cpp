@@ -73,8 +73,8 @@ TEST_CASE("bad input: numbers out of range", "[unit][input]") {
   CHECK_THAT(errorOf(R"({"duration": 1e999, "sheet": {"grid": {}}})"), Contains("scene.json: malformed JSON") && Contains("1e999"));
   CHECK_THAT(errorOf(kGood, {}, {"duration=1e39"}), Contains("duration: must be finite"));
   CHECK_THAT(errorOf(kGood, {}, {"solver.damping=-0.1"}), Contains("solver.damping: must be non-negative"));
-  CHECK_THAT(errorOf(kGood, {}, {"solver.max_substep_factor=0"}), Contains("solver.max_substep_factor: must be between 1"));
-  CHECK_THAT(errorOf(kGood, {}, {"solver.strain_limit=-0.05"}), Contains("solver.strain_limit: must be positive"));
+  // Adaptive substeps are gone: their keys are refused like any unknown key.
+  CHECK_THAT(errorOf(kGood, {}, {"solver.max_substep_factor=4"}), Contains("max_substep_factor"));
   CHECK_THAT(errorOf(kGood, {}, {"solver.strain_cap=-0.1"}), Contains("solver.strain_cap: must be non-negative"));
   CHECK_THAT(errorOf(kGood, {}, {"solver.strain_cap=1"}), Contains("solver.strain_cap: must be below 1"));
   CHECK_THAT(errorOf(kGood, {}, {"solver.chebyshev_rho=-0.5"}), Contains("solver.chebyshev_rho: must be non-negative"));

@@ -130,16 +130,6 @@ TEST_CASE("embedding: stale ids and bad arguments return their status and leave 
   SolverSettings noIterations;
   noIterations.iterations = 0;
   unchanged(world.setSolver(noIterations), StatusCode::kInvalidArgument);
-  for (int factor : {0, 1025}) {
-    SolverSettings s;
-    s.maxSubstepFactor = factor;
-    unchanged(world.setSolver(s), StatusCode::kInvalidArgument);
-  }
-  for (float limit : {std::nanf(""), 0.0f, -0.05f, INFINITY}) {
-    SolverSettings s;
-    s.strainLimit = limit;
-    unchanged(world.setSolver(s), StatusCode::kInvalidArgument);
-  }
   for (float rho : {std::nanf(""), -0.1f, 1.0f}) {
     SolverSettings s;
     s.chebyshevRho = rho;

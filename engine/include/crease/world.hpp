@@ -61,14 +61,6 @@ struct SolverSettings {
   float damping = 0.0f;              // velocity damping rate, 1/s, >= 0
   float relaxation = 1.5f;           // Jacobi's relaxation factor omega, in (0, 2)
   bool vectorize = true;             // AVX2 sweeps where the CPU has them (bit-identical to scalar)
-  // Adaptive substeps (docs/solver.md), off unless maxSubstepFactor > 1: a step that ends
-  // with a rigid edge strained more than strainLimit (|L'/L - 1|) is taken again from its
-  // start with twice the substeps, up to substeps x maxSubstepFactor, while doubling cuts the
-  // strain by a tenth. A raised step that no handle or box moves may not add energy: its
-  // velocities are scaled down until it does not. Costs a copy of the state and a pass over
-  // the edges a step.
-  int maxSubstepFactor = 1;          // in [1, 1024]; 1 keeps `substeps` fixed and skips the pass
-  float strainLimit = 0.05f;         // > 0
   // Strain cap (docs/solver.md, after Provot 1995): after each substep's iterations, a rigid
   // edge with a free end longer than (1 + strainCap) or shorter than (1 - strainCap) times its
   // rest length is projected to that bound, then the self-contacts and boxes at the particles
@@ -161,13 +153,7 @@ struct StepProfile {
   int64_t boxCollisionPasses = 0, selfCollisionPasses = 0, plasticityPasses = 0;
   int64_t strainCapPasses = 0;  // passes of the strain cap that found an edge outside it, summed over substeps
   size_t boxContacts = 0, selfContacts = 0;  // found in the last substep
-  int substeps = 0;                          // taken by the step (SolverSettings: adaptive substeps)
-  // Times the step was taken again (adaptive substeps: with twice the substeps, or at the
-  // count before once doubling stopped helping); the timings and counts above sum every try.
-  int retries = 0;
-  // The step, taken above the set count with no driver moving, would have ended with more
-  // energy than it started with, and its velocities were scaled down (adaptive substeps).
-  bool energyBounded = false;
+  int substeps = 0;                          // taken by the step
   int64_t plasticEvents = 0;                 // yield events: stencils whose plastic curvature moved, summed over substeps
 };
 
