@@ -47,7 +47,12 @@ struct Viewer {
   enum Drag { kNone, kGrab, kOrbit, kPan } drag = kNone;
   double lastX = 0, lastY = 0;
   std::vector<std::string> scenes;  // the picker's files
-  int width = kWidth, height = kHeight;
+  int width = kWidth, height = kHeight;             // the framebuffer's pixels (drawing)
+  int windowWidth = kWidth, windowHeight = kHeight;  // the window's (the cursor's coordinates)
+  // What the panel asked for, done after the frame (a reload must not pull the world away
+  // from under the panel that is drawing it).
+  char pendingKey = 0;
+  std::string pendingScene;
 
   bool follow = true;  // the camera keeps the sheet in view until the user moves it
 
@@ -77,15 +82,19 @@ struct Viewer {
     owed += seconds;
     while (owed >= 0.5 * session.scene().dt) {
       owed -= session.scene().dt;
-      if (!session.step()) std::fprintf(stderr, "crease_view: %s\n", session.error().c_str());
+      if (!session.step()) {
+        std::fprintf(stderr, "crease_view: %s\n", session.error().c_str());
+        break;
+      }
     }
   }
 
   void press(double x, double y, bool pan) {
+    if (drag != kNone) return;  // one drag at a time: a second button waits for the first
     lastX = x, lastY = y;
     if (pan) {
       drag = kPan;
-    } else if (session.loaded() && session.grab(camera.ray(x, y, width, height), camera.basis()[2])) {
+    } else if (session.loaded() && session.grab(camera.ray(x, y, windowWidth, windowHeight), camera.basis()[2])) {
       drag = kGrab;
       follow = false;  // the drag's plane is the camera's: hold it still
     } else {
@@ -96,7 +105,7 @@ struct Viewer {
     const double dx = x - lastX, dy = y - lastY;
     lastX = x, lastY = y;
     if (drag == kGrab) {
-      session.drag(camera.ray(x, y, width, height));
+      session.drag(camera.ray(x, y, windowWidth, windowHeight));
     } else if (drag != kNone) {
       follow = false;
     }
@@ -105,14 +114,14 @@ struct Viewer {
       camera.pitch = std::clamp(camera.pitch + float(dy) * 0.01f, -1.55f, 1.55f);
     } else if (drag == kPan) {
       const auto [r, u, f] = camera.basis();
-      const float s = camera.distance * 2 * std::tan(0.5f * camera.fovY) / float(height);
+      const float s = camera.distance * 2 * std::tan(0.5f * camera.fovY) / float(windowHeight);
       camera.target = {camera.target.x - s * float(dx) * r.x + s * float(dy) * u.x,
                        camera.target.y - s * float(dx) * r.y + s * float(dy) * u.y,
                        camera.target.z - s * float(dx) * r.z + s * float(dy) * u.z};
     }
   }
   void releaseMouse() {
-    if (drag == kGrab) session.release();
+    session.release();
     drag = kNone;
   }
   void key(char k) {
@@ -220,19 +229,20 @@ void drawPanel(Viewer& v) {
     const std::string current = s.file().filename().string();
     if (ImGui::BeginCombo("scene", current.c_str())) {
       for (const std::string& f : v.scenes)
-        if (ImGui::Selectable(f.c_str(), fs::path(f).filename() == s.file().filename())) v.load(f, {});
+        if (ImGui::Selectable(f.c_str(), fs::path(f).filename() == s.file().filename())) v.pendingScene = f;
       ImGui::EndCombo();
     }
   }
   if (!s.error().empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%s", s.error().c_str());
+  if (!s.solverError().empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%s", s.solverError().c_str());
   if (s.loaded()) {
-    if (ImGui::Button(v.playing ? "pause" : "play")) v.playing = !v.playing;
+    if (ImGui::Button(v.playing ? "pause" : "play")) v.pendingKey = ' ';
     ImGui::SameLine();
-    if (ImGui::Button("step")) v.key('S');
+    if (ImGui::Button("step")) v.pendingKey = 'S';
     ImGui::SameLine();
-    if (ImGui::Button("reset")) v.key('R');
+    if (ImGui::Button("reset")) v.pendingKey = 'R';
     ImGui::SameLine();
-    if (ImGui::Button("drop box")) v.key('B');
+    if (ImGui::Button("drop box")) v.pendingKey = 'B';
     ImGui::SliderFloat("time scale", &v.timeScale, 0.05f, 2.0f);
     ImGui::Text("t = %.3f s, %zu particles", s.world().time(), s.positions().size());
     if (ImGui::CollapsingHeader("solver", ImGuiTreeNodeFlags_DefaultOpen)) {
@@ -284,8 +294,9 @@ std::vector<std::string> sceneFiles(const fs::path& first) {
   const fs::path dir = first.parent_path().empty() ? fs::path(".") : first.parent_path();
   std::error_code ec;
   for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
-    if (it.depth() > 1) it.disable_recursion_pending();
-    if (it->is_regular_file(ec) && it->path().extension() == ".json" && it->path().filename() != "suite.json")
+    if (it.depth() >= 1) it.disable_recursion_pending();
+    std::error_code fileError;
+    if (it->is_regular_file(fileError) && it->path().extension() == ".json" && it->path().filename() != "suite.json")
       files.push_back(it->path().string());
   }
   std::sort(files.begin(), files.end());
@@ -321,7 +332,12 @@ int main(int argc, char** argv) {
   app.add_option("--screenshot", screenshot, "with --frames: write the last frame as this PNG (1280 x 720)");
   app.add_option("--out", outDir, "with --frames: write metrics.json (as crease run) and final.obj here");
   app.add_option("--script", scriptFile, "replay timed mouse and key events (TIME press|move|release X Y, TIME key K)");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);  // the help, or the error and a usage hint
+    return code == 0 ? 0 : 2;      // bad input, as for crease
+  }
   if (frames == 0 && (!screenshot.empty() || !outDir.empty())) {
     std::fprintf(stderr, "crease_view: --screenshot and --out need --frames\n");
     return 2;
@@ -347,20 +363,11 @@ int main(int argc, char** argv) {
   }
   glfwMakeContextCurrent(window);
   glfwSwapInterval(frames > 0 ? 0 : 1);
-  IMGUI_CHECKVERSION();
-  ImGui::CreateContext();
-  ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini beside the scenes
-  ImGui_ImplGlfw_InitForOpenGL(window, true);
-  ImGui_ImplOpenGL3_Init("#version 130");
-
   Viewer viewer;
   glfwSetWindowUserPointer(window, &viewer);
-  viewer.scenes = sceneFiles(sceneFile);
-  viewer.load(sceneFile, overrides);
-  const bool loadFailed = !viewer.session.loaded();
-  // The window's own input, unless the panel wants it (the callbacks chain to ImGui's).
+  // The window's own input, unless the panel wants it. Installed before ImGui's backend, which
+  // calls them after its own.
   glfwSetMouseButtonCallback(window, [](GLFWwindow* w, int button, int action, int mods) {
-    ImGui_ImplGlfw_MouseButtonCallback(w, button, action, mods);
     auto& v = *static_cast<Viewer*>(glfwGetWindowUserPointer(w));
     double x, y;
     glfwGetCursorPos(w, &x, &y);
@@ -369,28 +376,35 @@ int main(int argc, char** argv) {
     if (action == GLFW_RELEASE) v.releaseMouse();
   });
   glfwSetCursorPosCallback(window, [](GLFWwindow* w, double x, double y) {
-    static_cast<Viewer*>(glfwGetWindowUserPointer(w))->move(x, y);  // ImGui polls the cursor itself
+    static_cast<Viewer*>(glfwGetWindowUserPointer(w))->move(x, y);
   });
-  glfwSetScrollCallback(window, [](GLFWwindow* w, double dx, double dy) {
-    ImGui_ImplGlfw_ScrollCallback(w, dx, dy);
+  glfwSetScrollCallback(window, [](GLFWwindow* w, double, double dy) {
     if (ImGui::GetIO().WantCaptureMouse) return;
     auto& v = *static_cast<Viewer*>(glfwGetWindowUserPointer(w));
     v.camera.distance *= float(std::pow(0.9, dy));
     v.follow = false;
   });
-  glfwSetKeyCallback(window, [](GLFWwindow* w, int key, int scancode, int action, int mods) {
-    ImGui_ImplGlfw_KeyCallback(w, key, scancode, action, mods);
+  glfwSetKeyCallback(window, [](GLFWwindow* w, int key, int, int action, int) {
     if (action != GLFW_PRESS || ImGui::GetIO().WantCaptureKeyboard) return;
     auto& v = *static_cast<Viewer*>(glfwGetWindowUserPointer(w));
     if (key == GLFW_KEY_ESCAPE) glfwSetWindowShouldClose(w, 1);
     if (key == GLFW_KEY_SPACE || (key >= GLFW_KEY_A && key <= GLFW_KEY_Z)) v.key(char(key));
   });
 
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini beside the scenes
+  ImGui_ImplGlfw_InitForOpenGL(window, true);
+  ImGui_ImplOpenGL3_Init("#version 130");
+
+  viewer.scenes = sceneFiles(sceneFile);
+  viewer.load(sceneFile, overrides);
   size_t nextEvent = 0;
   double lastTime = glfwGetTime();
   for (int64_t frame = 0; !glfwWindowShouldClose(window) && (frames == 0 || frame < frames); ++frame) {
     glfwPollEvents();
     glfwGetFramebufferSize(window, &viewer.width, &viewer.height);
+    glfwGetWindowSize(window, &viewer.windowWidth, &viewer.windowHeight);
     // Scripted input at its scene time, before the frame's step.
     const double now = viewer.session.loaded() ? viewer.session.world().time() : 0;
     for (; nextEvent < script.size() && script[nextEvent].time <= now + 1e-9; ++nextEvent) {
@@ -421,6 +435,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     glfwSwapBuffers(window);
+    if (viewer.pendingKey) viewer.key(viewer.pendingKey), viewer.pendingKey = 0;
+    if (!viewer.pendingScene.empty()) viewer.load(viewer.pendingScene, {}), viewer.pendingScene.clear();
   }
 
   if (viewer.session.grabbing()) {  // what a scripted drag did, for its test
@@ -428,7 +444,7 @@ int main(int argc, char** argv) {
     std::printf("holding particle %u: grabbed at %.9g %.9g %.9g, dragged to %.9g %.9g %.9g\n",
                 viewer.session.grabbedParticle(), a.x, a.y, a.z, b.x, b.y, b.z);
   }
-  int status = loadFailed ? 2 : 0;
+  int status = viewer.session.loaded() ? 0 : 2;
   if (!outDir.empty() && viewer.session.loaded()) {
     const Metrics m = viewer.session.metrics();
     std::error_code ec;

@@ -71,9 +71,12 @@ void Session::load(const std::filesystem::path& file, const std::vector<std::str
   file_ = file;
   overrides_ = overrides;
   error_.clear();
+  solverError_.clear();
   world_.reset();
   recorder_.reset();
   handle_.reset();
+  lastStep_ = {};
+  lastStepMs_ = 0;
   try {
     scene_ = loadScene(file, overrides);
     auto world = std::make_unique<World>();
@@ -113,11 +116,11 @@ bool Session::step() {
 bool Session::setSolver(const SolverSettings& s) {
   if (!world_) return false;
   if (const Status status = world_->setSolver(s); !status.ok()) {
-    error_ = "solver: " + status.message;
+    solverError_ = "solver: " + status.message;
     return false;
   }
   scene_.solver = s;
-  error_.clear();
+  solverError_.clear();
   return true;
 }
 
@@ -135,12 +138,13 @@ bool Session::grab(const Ray& ray, Vec3 normal) {
   grabbed_ = triangles_[hit][0];
   for (uint32_t i : triangles_[hit])
     if (length(positions_[i] - point) < length(positions_[grabbed_] - point)) grabbed_ = i;
+  if (std::find(scene_.pins.begin(), scene_.pins.end(), grabbed_) != scene_.pins.end()) return false;
   HandleDesc h;
   h.sheet = sheet_;
   h.particles = {grabbed_};
   h.keys = {{float(world_->time()), positions_[grabbed_] - rest_[grabbed_]}};  // held where it is
   HandleId id;
-  if (!world_->addHandle(h, &id).ok()) return false;  // a pinned particle: nothing to grab
+  if (!world_->addHandle(h, &id).ok()) return false;  // a particle a scene handle drives
   handle_ = id;
   planePoint_ = target_ = positions_[grabbed_];
   planeNormal_ = normal;

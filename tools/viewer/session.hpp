@@ -36,7 +36,8 @@ class Session {
   void load(const std::filesystem::path& file, const std::vector<std::string>& overrides);
   void reset() { load(file_, overrides_); }
   bool loaded() const { return world_ != nullptr; }
-  const std::string& error() const { return error_; }
+  const std::string& error() const { return error_; }              // the scene's or the step's
+  const std::string& solverError() const { return solverError_; }  // the last refused setSolver
   const std::filesystem::path& file() const { return file_; }
   const std::vector<std::string>& overrides() const { return overrides_; }
   const Scene& scene() const { return scene_; }
@@ -56,7 +57,7 @@ class Session {
   const std::vector<std::array<uint32_t, 3>>& triangles() const { return triangles_; }
 
   // Grabs the particle nearest where the ray first meets the sheet, holding it where it is;
-  // false if the ray misses. drag moves it to where the ray meets the plane through its grab
+  // false if the ray misses or that particle is pinned. drag moves it to where the ray meets the plane through its grab
   // point facing `normal` (the camera's view direction); release lets it go.
   bool grab(const Ray& ray, Vec3 normal);
   void drag(const Ray& ray);
@@ -73,7 +74,7 @@ class Session {
   void refreshPositions();
   std::filesystem::path file_;
   std::vector<std::string> overrides_;
-  std::string error_;
+  std::string error_, solverError_;
   Scene scene_;
   std::unique_ptr<World> world_;
   SheetId sheet_;
