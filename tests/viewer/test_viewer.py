@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """crease_view's tests, run by ctest under xvfb-run: test_viewer.py VIEWER SOURCE_DIR WORK_DIR CHECK.
 
-CHECK is one of screenshot, drag, bad-scene, no-display."""
+CHECK is one of screenshot, drag, keys, bad-scene, no-display."""
 import os
 import struct
 import subprocess
@@ -125,6 +125,18 @@ elif check == "bad-scene":
     red = sum(1 for y in range(0, 200) for x in range(20, 330) if rows[y][3 * x] > 200 and rows[y][3 * x + 1] < 140)
     if red < 20:
         fail("the window does not show the error (%d red pixels)" % red)
+elif check == "keys":
+    # Keys and grabs in any order run clean: a box dropped on the seed, a grab, a reset in the
+    # middle of it (the old world's handle goes with it), a grab of the new world, a second
+    # button during it, and its release.
+    script = os.path.join(work, "keys.txt")
+    open(script, "w").write("0.3 key B\n0.4 press 800 400\n0.5 move 820 380\n0.6 key R\n"
+                            "0.7 press 800 400\n0.8 move 780 420\n0.85 press 700 300\n0.9 release 780 420\n1.0 key F\n")
+    r = run(os.path.join(scenes, "seed_fold.json"), "--frames", "120", "--script", script, "--out", os.path.join(work, "keys"))
+    print(r.returncode, r.stderr.strip())
+    metrics = open(os.path.join(work, "keys", "metrics.json")).read() if r.returncode == 0 else ""
+    if r.returncode != 0 or '"finite": true' not in metrics or '"steps": 84' not in metrics:
+        fail("keys and grabs must run clean, the reset starting the count again (84 steps after it)")
 elif check == "no-display":
     r = run(os.path.join(scenes, "hang.json"), "--frames", "1", display=False)
     print(r.returncode, r.stderr.strip())
