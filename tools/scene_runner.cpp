@@ -12,8 +12,6 @@
 #include "tools/render.hpp"
 
 namespace crease {
-namespace {
-
 namespace fs = std::filesystem;
 
 void writeFileAtomically(const fs::path& file, const std::string& text) {
@@ -33,6 +31,8 @@ void writeObj(const fs::path& file, const std::vector<Vec3>& x, const std::vecto
   for (const auto& t : tris) s << "f " << t[0] + 1 << ' ' << t[1] + 1 << ' ' << t[2] + 1 << '\n';
   writeFileAtomically(file, s.str());
 }
+
+namespace {
 
 // The boxes where their keyframes put them at time t (for pictures).
 std::vector<RenderBox> boxesAt(const Scene& scene, double t) {
@@ -170,8 +170,8 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   for (int64_t k = 0; k < scene.steps; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     const Status s = world.step(scene.dt);
-    const auto t1 = std::chrono::steady_clock::now();
-    const StepRecord step = recorder.record(world, std::chrono::duration<double, std::milli>(t1 - t0).count(), s);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const StepRecord step = recorder.record(world, ms, s);
     if (!s.ok()) break;
     if (options.writeTrace) {
       const SheetMeasures& now = step.measures;
@@ -179,7 +179,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
       const Vec3 ra = rest[a], rb = rest[b];
       char row[512];
       std::snprintf(row, sizeof row, "%lld,%.9g,%.6g,%d,%.9g,%.9g,%.9g,%u,%u,%.9g,%.9g,%.9g,%.9g,%lld,%.9g,%lld\n",
-                    static_cast<long long>(k + 1), world.time(), std::chrono::duration<double, std::milli>(t1 - t0).count(),
+                    static_cast<long long>(k + 1), world.time(), ms,
                     step.profile.substeps, now.kineticEnergy, step.mechanicalEnergyGain, now.maxEdgeStrain, a, b,
                     now.mostStrainedEdgeStrain, 0.5 * (ra.x + rb.x), 0.5 * (ra.y + rb.y), 0.5 * (ra.z + rb.z),
                     static_cast<long long>(step.selfIntersections), now.boxPenetration,

@@ -1,11 +1,13 @@
 #pragma once
 // Runs a scene step by step and gathers the metrics of DESIGN 3.2. Shared by the
 // command line, the tests and the benchmarks.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "tools/scene.hpp"
 
@@ -89,5 +91,9 @@ inline constexpr const char* kTraceColumns =
     "step,time_s,ms,substeps,kinetic_energy_j,mechanical_energy_gain_j,max_edge_strain,edge_a,edge_b,edge_strain,"
     "edge_rest_x,edge_rest_y,edge_rest_z,self_intersections,box_penetration_m,strain_cap_passes";
 std::string hashToHex(uint64_t h);
+// Writes text to file through a temporary, so a reader never sees half of it; throws SceneError.
+void writeFileAtomically(const std::filesystem::path& file, const std::string& text);
+// An OBJ of the positions and triangles (indices from 0); throws SceneError.
+void writeObj(const std::filesystem::path& file, const std::vector<Vec3>& x, const std::vector<std::array<uint32_t, 3>>& tris);
 
 }  // namespace crease

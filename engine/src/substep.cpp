@@ -143,8 +143,7 @@ static void moveKinematics(WorldState& w, double tEnd) {
 static void collideWithBoxes(WorldState& w) {
   w.contacts.clear();
   if (!w.boxes.empty())
-    for (size_t k = 0; k < w.sheets.size(); ++k) {
-      const SheetRecord& s = w.sheets[k];
+    for (const SheetRecord& s : w.sheets) {
       if (!(s.systems & kSystemBoxCollision)) continue;
       findBoxContacts(w.particles, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
                       s.material.collisionThickness, 0.5f * s.material.thickness, s.material.friction, w.contacts);

@@ -5,13 +5,10 @@
 #include <string>
 
 #include "crease/world.hpp"
-#include "engine/src/world_state.hpp"
+#include "engine/src/world_internal.hpp"
 
 namespace crease {
 namespace {
-
-Status invalid(std::string m) { return Status::error(StatusCode::kInvalidArgument, std::move(m)); }
-Vec3 toV(const Vec3f& v) { return {v.x(), v.y(), v.z()}; }
 
 // FNV-1a, 64 bits.
 uint64_t fnv(const void* data, size_t n, uint64_t h = 1469598103934665603ull) {

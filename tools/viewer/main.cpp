@@ -13,7 +13,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <string>
 #include <vector>
 
@@ -59,11 +58,7 @@ struct Viewer {
   // Aims at the middle of the sheet and backs off far enough to see all it has covered.
   void frameCamera() {
     if (!session.loaded()) return;
-    Vec3 lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
-    for (const Vec3& p : session.positions()) {
-      lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-      hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
-    }
+    const auto [lo, hi] = session.bounds();
     camera.target = {0.5f * (lo.x + hi.x), 0.5f * (lo.y + hi.y), 0.5f * (lo.z + hi.z)};
     const float dx = hi.x - lo.x, dy = hi.y - lo.y, dz = hi.z - lo.z;
     camera.distance = std::max(camera.distance, 1.6f * std::max(0.02f, std::sqrt(dx * dx + dy * dy + dz * dz)));
@@ -447,14 +442,15 @@ int main(int argc, char** argv) {
   int status = viewer.session.loaded() ? 0 : 2;
   if (!outDir.empty() && viewer.session.loaded()) {
     const Metrics m = viewer.session.metrics();
-    std::error_code ec;
-    fs::create_directories(outDir, ec);
-    std::ofstream(fs::path(outDir) / "metrics.json") << metricsToJson(m);
-    std::ofstream obj(fs::path(outDir) / "final.obj");
-    for (const Vec3& p : viewer.session.positions()) obj << "v " << p.x << ' ' << p.y << ' ' << p.z << '\n';
-    for (const auto& t : viewer.session.triangles()) obj << "f " << t[0] + 1 << ' ' << t[1] + 1 << ' ' << t[2] + 1 << '\n';
-    if (!obj) std::fprintf(stderr, "crease_view: %s: cannot write\n", outDir.c_str()), status = 2;
-    if (!m.finite) status = 3;
+    try {
+      fs::create_directories(outDir);
+      writeFileAtomically(fs::path(outDir) / "metrics.json", metricsToJson(m));
+      writeObj(fs::path(outDir) / "final.obj", viewer.session.positions(), viewer.session.triangles());
+      if (!m.finite) status = 3;
+    } catch (const std::exception& e) {  // SceneError, or the folder's filesystem_error
+      std::fprintf(stderr, "crease_view: %s\n", e.what());
+      status = 2;
+    }
   }
   ImGui_ImplOpenGL3_Shutdown();
   ImGui_ImplGlfw_Shutdown();

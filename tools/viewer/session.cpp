@@ -167,13 +167,18 @@ void Session::release() {
   handle_.reset();
 }
 
-void Session::dropBox() {
-  if (!world_) return;
+std::array<Vec3, 2> Session::bounds() const {
   Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
   for (const Vec3& p : positions_) {
     lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
     hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
   }
+  return {lo, hi};
+}
+
+void Session::dropBox() {
+  if (!world_) return;
+  const auto [lo, hi] = bounds();
   // A box over the sheet's middle, a third of its width, pressing down to the lowest of the
   // sheet under it plus room for two layers at the collision thickness.
   const float half = std::max(hi.x - lo.x, hi.z - lo.z) / 6, height = 0.5f * half;

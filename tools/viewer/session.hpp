@@ -54,6 +54,7 @@ class Session {
   bool setSolver(const SolverSettings& s);
 
   const std::vector<Vec3>& positions() const { return positions_; }
+  std::array<Vec3, 2> bounds() const;  // the sheet's box now: lowest and highest x, y, z
   const std::vector<std::array<uint32_t, 3>>& triangles() const { return triangles_; }
 
   // Grabs the particle nearest where the ray first meets the sheet, holding it where it is;
