@@ -61,6 +61,7 @@ add_library(crease_engine
   systems/global_step_system.cpp
   systems/plasticity_system.cpp
   systems/self_collision_system.cpp
+  systems/collider_system.cpp
   systems/sweep_avx2.cpp
   engine/src/diagnostics.cpp
   systems/intersection_check.cpp

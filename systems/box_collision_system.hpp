@@ -21,12 +21,14 @@ struct BoxState {
   float friction;      // Coulomb coefficient
 };
 
-struct BoxContact {
+// A contact with a box or a collider (collider_system.hpp): the inequality n . p >= offset.
+struct Contact {
   uint32_t particle;
-  uint32_t box;
-  Vec3f normal;       // outward face normal
-  float offset;       // the contact holds n . p >= offset
+  uint32_t body;       // the box's index, or the number of boxes plus the collider's
+  Vec3f normal;        // outward
+  float offset;        // the contact holds n . p >= offset
   float friction;
+  Vec3f displacement;  // the body's over the substep, m: friction acts on the slip relative to it
   float normalShift;   // accumulated normal correction this substep, m
   Vec3f frictionShift; // total tangential correction by friction this substep, m
 };
@@ -83,7 +85,7 @@ inline bool segmentCrossesBox(const Vec3f& s, const Vec3f& p, const Vec3f& lo, c
 // Appends particle i's contact with box b (grown by `margin` to lo, hi) if it is inside it
 // or crossed it over the substep.
 inline void findBoxContact(const ParticleStore& ps, uint32_t i, const BoxState& box, uint32_t b, const Vec3f& lo,
-                           const Vec3f& hi, float radius, float friction, std::vector<BoxContact>& contacts) {
+                           const Vec3f& hi, float radius, float friction, std::vector<Contact>& contacts) {
   const Vec3f p = ps.p(i);
   const Vec3f s = ps.position[i] + box.displacement;
   const bool inside = !((p.array() < lo.array()).any() || (p.array() > hi.array()).any());
@@ -99,14 +101,14 @@ inline void findBoxContact(const ParticleStore& ps, uint32_t i, const BoxState& 
     n[axis] = -1.0f;
     offset = radius - box.min[axis];
   }
-  contacts.push_back({i, b, n, offset, friction, 0.0f, Vec3f::Zero()});
+  contacts.push_back({i, b, n, offset, friction, box.displacement, 0.0f, Vec3f::Zero()});
 }
 
 // Appends contacts for particles whose predicted position is inside a box (grown by
 // `margin`) or whose motion relative to the box passed through it during the substep.
 // The contact's friction is the larger of the box's and the sheet's coefficients.
 inline void findBoxContacts(const ParticleStore& ps, size_t begin, size_t end, const std::vector<BoxState>& boxes,
-                            float margin, float radius, float sheetFriction, std::vector<BoxContact>& contacts) {
+                            float margin, float radius, float sheetFriction, std::vector<Contact>& contacts) {
   for (uint32_t b = 0; b < boxes.size(); ++b) {
     const BoxState& box = boxes[b];
     const Vec3f lo = box.min.array() - margin, hi = box.max.array() + margin;
@@ -122,8 +124,8 @@ inline void findBoxContacts(const ParticleStore& ps, size_t begin, size_t end, c
 // correction: the slip that friction would leave is s_free = s - F (F: correction so far);
 // the new total is -s_free when |s_free| <= mu N (stick), else -s_free mu N / |s_free| (slide).
 // Recomputing the total, never adding to it, makes repeated iterations count friction once.
-inline void solveBoxContacts(ParticleStore& ps, std::vector<BoxContact>& contacts, const std::vector<BoxState>& boxes) {
-  for (BoxContact& c : contacts) {
+inline void solveContacts(ParticleStore& ps, std::vector<Contact>& contacts) {
+  for (Contact& c : contacts) {
     auto p = ps.p(c.particle);
     const float depth = c.offset - c.normal.dot(p);
     if (depth > 0.0f) {
@@ -131,7 +133,7 @@ inline void solveBoxContacts(ParticleStore& ps, std::vector<BoxContact>& contact
       c.normalShift += depth;
     }
     if (c.normalShift <= 0.0f || c.friction == 0.0f) continue;
-    const Vec3f slip = p - ps.position[c.particle] - boxes[c.box].displacement;
+    const Vec3f slip = p - ps.position[c.particle] - c.displacement;
     const Vec3f free = slip - c.normal.dot(slip) * c.normal - c.frictionShift;
     const float length = free.norm();
     const float limit = c.friction * c.normalShift;

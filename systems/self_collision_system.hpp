@@ -48,7 +48,7 @@ void findSelfContacts(const ParticleStore& ps, const SelfCollisionMesh& mesh, fl
                       bool edgeEdge, std::vector<SelfContact>& contacts);
 
 // One Gauss-Seidel pass: push the vertex out of the triangle's slab, then Coulomb friction
-// on their relative motion over the substep, kept as a total as solveBoxContacts does.
+// on their relative motion over the substep, kept as a total as solveContacts does.
 void solveSelfContacts(ParticleStore& ps, std::vector<SelfContact>& contacts);
 // The same for one contact; returns whether it moved a particle.
 bool solveSelfContact(ParticleStore& ps, SelfContact& c);

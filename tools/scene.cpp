@@ -211,6 +211,56 @@ std::vector<Keyframe> parseKeys(const Field& f) {
   return keys;
 }
 
+// One entry of `colliders`: its shape's fields and no others, a mesh from an OBJ file beside
+// the scene (moved by `offset`). Sizes and meshes are checked by World::addCollider.
+ColliderDesc parseCollider(const Field& c, const std::filesystem::path& file, size_t maxVertices) {
+  c.object({"shape", "center", "radius", "a", "b", "point", "normal", "obj", "offset", "friction", "keys"});
+  if (!c.has("shape")) c.fail("a collider needs a shape (sphere, capsule, plane or mesh)");
+  const std::string shape = c["shape"].string();
+  struct Kind {
+    const char* name;
+    ColliderShape shape;
+    std::vector<const char*> needs;
+  };
+  const Kind kinds[] = {{"sphere", ColliderShape::kSphere, {"center", "radius"}},
+                        {"capsule", ColliderShape::kCapsule, {"a", "b", "radius"}},
+                        {"plane", ColliderShape::kPlane, {"point", "normal"}},
+                        {"mesh", ColliderShape::kMesh, {"obj"}}};
+  const Kind* kind = nullptr;
+  for (const Kind& k : kinds)
+    if (shape == k.name) kind = &k;
+  if (!kind) c["shape"].fail("unknown shape '" + shape + "' (known: sphere, capsule, plane, mesh)");
+  for (const char* key : {"center", "radius", "a", "b", "point", "normal", "obj", "offset"}) {
+    const bool needed = std::any_of(kind->needs.begin(), kind->needs.end(), [&](const char* n) { return std::string(n) == key; });
+    const bool optional = std::string(key) == "offset" && kind->shape == ColliderShape::kMesh;
+    if (needed && !c.has(key)) c.fail(std::string("a ") + kind->name + " needs " + key);
+    if (!needed && !optional && c.has(key)) c[key].fail(std::string("is not a field of a ") + kind->name);
+  }
+  ColliderDesc d;
+  d.shape = kind->shape;
+  if (c.has("center")) d.center = c["center"].vec3();
+  if (c.has("radius")) d.radius = float(c["radius"].positive());
+  if (c.has("a")) d.a = c["a"].vec3();
+  if (c.has("b")) d.b = c["b"].vec3();
+  if (c.has("point")) d.point = c["point"].vec3();
+  if (c.has("normal")) {
+    d.normal = c["normal"].vec3();
+    if (d.normal.x == 0 && d.normal.y == 0 && d.normal.z == 0) c["normal"].fail("must not be zero");
+  }
+  if (c.has("obj")) {
+    const std::string rel = c["obj"].string();
+    if (rel.empty()) c["obj"].fail("must name an OBJ file");
+    ObjMesh mesh = loadObj(file.parent_path() / rel, maxVertices);
+    const Vec3 offset = c.has("offset") ? c["offset"].vec3() : Vec3{};
+    for (Vec3& v : mesh.positions) v = {v.x + offset.x, v.y + offset.y, v.z + offset.z};
+    d.vertices = std::move(mesh.positions);
+    d.triangles = std::move(mesh.triangles);
+  }
+  if (c.has("friction")) d.friction = float(c["friction"].nonNegative());
+  if (c.has("keys")) d.keys = parseKeys(c["keys"]);
+  return d;
+}
+
 // The particles a pin or handle selects: a corner, explicit indices, a region of the rest
 // sheet, the first columns of every row of a generated grid, or its first rows.
 std::vector<uint32_t> parseSelection(const Field& f, const Scene& scene, const std::vector<uint32_t>& rowStart) {
@@ -276,7 +326,8 @@ std::vector<uint32_t> parseSelection(const Field& f, const Scene& scene, const s
 Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t maxParticles) {
   const std::string fileName = file.string();
   const Field root{doc, "", fileName};
-  root.object({"name", "duration", "gravity", "sheet", "mass_scale", "pins", "handles", "boxes", "solver", "probe"});
+  root.object({"name", "duration", "gravity", "sheet", "mass_scale", "pins", "handles", "boxes", "colliders", "solver",
+               "probe"});
   Scene scene;
   scene.file = file;
   scene.name = root.has("name") ? root["name"].string() : file.stem().string();
@@ -328,9 +379,16 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     }
   }
 
-  scene.sheet.systems = kSystemStretch | kSystemBend | (scene.boxes.empty() ? 0u : uint32_t(kSystemBoxCollision));
+  if (root.has("colliders")) {
+    const Field colliders = root["colliders"];
+    const size_t n = colliders.arraySize(0, 4096);
+    for (size_t k = 0; k < n; ++k) scene.colliders.push_back(parseCollider(colliders.at(k), file, maxParticles));
+  }
+
+  const bool bodies = !scene.boxes.empty() || !scene.colliders.empty();
+  scene.sheet.systems = kSystemStretch | kSystemBend | (bodies ? uint32_t(kSystemBoxCollision) : 0u);
   scene.systems = {"stretch", "bend"};
-  if (!scene.boxes.empty()) scene.systems.push_back("box_collision");
+  if (bodies) scene.systems.push_back("box_collision");
   if (sheet.has("systems")) {
     const Field list = sheet["systems"];
     const size_t n = list.arraySize(0, 16);
@@ -344,6 +402,10 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     }
     if ((scene.sheet.systems & kSystemSelfCollisionEdges) && !(scene.sheet.systems & kSystemSelfCollision))
       list.fail("self_collision_edges needs self_collision");
+    if (bodies && !(scene.sheet.systems & kSystemBoxCollision))
+      scene.warnings.push_back(fileName + ": sheet.systems: warning: leaves out box_collision, so the sheet passes through the scene's " +
+                               std::to_string(scene.boxes.size()) + " boxes and " + std::to_string(scene.colliders.size()) +
+                               " colliders");
   }
 
   if (root.has("mass_scale")) {  // selected particles' lumped masses times a factor (factors multiply)
@@ -502,6 +564,8 @@ SheetId buildWorld(const Scene& scene, World& world) {
     throw SceneError(scene.grid ? name + ": sheet: " + s.message : scene.meshFile.string() + ": " + s.message);
   check(world.pin(sheet, scene.pins), "pins");
   for (size_t b = 0; b < scene.boxes.size(); ++b) check(world.addBox(scene.boxes[b], nullptr), "boxes[" + std::to_string(b) + "]");
+  for (size_t c = 0; c < scene.colliders.size(); ++c)
+    check(world.addCollider(scene.colliders[c], nullptr), "colliders[" + std::to_string(c) + "]");
   for (size_t k = 0; k < scene.handles.size(); ++k) {
     HandleDesc h{sheet, scene.handles[k].particles, scene.handles[k].keys, scene.handles[k].release};
     check(world.addHandle(h, nullptr), "handles[" + std::to_string(k) + "]");

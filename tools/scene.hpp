@@ -33,9 +33,11 @@ struct Scene {
   std::vector<uint32_t> pins;        // sheet-local particles
   std::vector<SceneHandle> handles;
   std::vector<BoxDesc> boxes;
+  std::vector<ColliderDesc> colliders;
   SolverSettings solver;
   std::optional<std::array<float, 4>> foldLine;  // probe line (x0, z0, x1, z1)
   std::vector<std::string> systems;  // as named in the file, for `crease info`
+  std::vector<std::string> warnings;  // what the scene likely did not mean (printed, never fatal)
 };
 
 constexpr size_t kDefaultMaxParticles = 4'000'000;

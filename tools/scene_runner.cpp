@@ -110,7 +110,7 @@ StepRecord MetricsRecorder::record(const World& world, double ms, const Status& 
   m_.maxMechanicalEnergyGain = std::max(m_.maxMechanicalEnergyGain, r.mechanicalEnergyGain);
   m_.maxKineticEnergy = std::max(m_.maxKineticEnergy, now.kineticEnergy);
   m_.peakEdgeStrain = std::max(m_.peakEdgeStrain, now.maxEdgeStrain);
-  m_.maxBoxPenetration = std::max(m_.maxBoxPenetration, now.boxPenetration);
+  m_.maxPenetration = std::max(m_.maxPenetration, now.penetration);
   return r;
 }
 
@@ -182,7 +182,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
                     static_cast<long long>(k + 1), world.time(), ms,
                     step.profile.substeps, now.kineticEnergy, step.mechanicalEnergyGain, now.maxEdgeStrain, a, b,
                     now.mostStrainedEdgeStrain, 0.5 * (ra.x + rb.x), 0.5 * (ra.y + rb.y), 0.5 * (ra.z + rb.z),
-                    static_cast<long long>(step.selfIntersections), now.boxPenetration,
+                    static_cast<long long>(step.selfIntersections), now.penetration,
                     static_cast<long long>(step.profile.strainCapPasses));
       trace += row;
     }
@@ -252,7 +252,7 @@ std::string metricsToJson(const Metrics& m) {
   j["max_mechanical_energy_gain_j"] = number(m.maxMechanicalEnergyGain);
   j["max_kinetic_energy_j"] = number(m.maxKineticEnergy);
   j["peak_edge_strain"] = number(m.peakEdgeStrain);
-  j["max_box_penetration_m"] = number(m.maxBoxPenetration);
+  j["max_penetration_m"] = number(m.maxPenetration);
   j["max_speed_m_per_s"] = number(m.maxSpeed);
   j["angular_momentum"] = {m.angularMomentum.x, m.angularMomentum.y, m.angularMomentum.z};
   j["fold_angle_deg"] = m.foldAngleDeg ? number(*m.foldAngleDeg) : nullptr;

@@ -43,7 +43,7 @@ struct Metrics {
   // step: elastic energy is left out, because an unconverged solve leaves stiff hinges bent
   // more than their true stiffness allows, and their measured energy is not what it stored.
   double totalEnergy = 0, initialTotalEnergy = 0, maxMechanicalEnergyGain = 0, maxKineticEnergy = 0;
-  double peakEdgeStrain = 0, maxBoxPenetration = 0;
+  double peakEdgeStrain = 0, maxPenetration = 0;
   double maxPlasticCurvature = 0, maxDamage = 0;
   int64_t plasticStencils = 0;
   uint64_t stateHash = 0;
@@ -86,10 +86,10 @@ std::string metricsToJson(const Metrics& m);
 
 // trace.csv's header: per step, its time and cost, the energies, the most strained edge (its
 // particles in the mesh's order, its signed strain and its rest midpoint), self-intersecting
-// triangle pairs, the deepest box penetration and the strain cap's passes.
+// triangle pairs, the deepest box or collider penetration and the strain cap's passes.
 inline constexpr const char* kTraceColumns =
     "step,time_s,ms,substeps,kinetic_energy_j,mechanical_energy_gain_j,max_edge_strain,edge_a,edge_b,edge_strain,"
-    "edge_rest_x,edge_rest_y,edge_rest_z,self_intersections,box_penetration_m,strain_cap_passes";
+    "edge_rest_x,edge_rest_y,edge_rest_z,self_intersections,penetration_m,strain_cap_passes";
 std::string hashToHex(uint64_t h);
 // Writes text to file through a temporary, so a reader never sees half of it; throws SceneError.
 void writeFileAtomically(const std::filesystem::path& file, const std::string& text);

@@ -108,7 +108,7 @@ std::vector<std::string> stressFailures(const Scene& scene, const Metrics& m, co
     return out;
   }
   const float thickness = scene.sheet.material.thickness;
-  if (m.maxBoxPenetration > thickness) out.push_back("inside a box by " + number(m.maxBoxPenetration * 1e3) + " mm");
+  if (m.maxPenetration > thickness) out.push_back("inside a box or collider by " + number(m.maxPenetration * 1e3) + " mm");
   if (limits.selfIntersections && (scene.sheet.systems & kSystemSelfCollision) && m.maxSelfIntersections > 0)
     out.push_back(std::to_string(m.maxSelfIntersections) + " intersecting triangle pairs");
 

@@ -41,7 +41,12 @@ SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
       m.potentialEnergy -= ps.position[i].cast<double>().dot(w.gravity.cast<double>()) / double(ps.inverseMass(i));
       for (const BoxState& box : w.boxes) {
         const Vec3f below = ps.position[i] - box.min, above = box.max - ps.position[i];
-        m.boxPenetration = std::max(m.boxPenetration, double(std::min(below.minCoeff(), above.minCoeff())));
+        m.penetration = std::max(m.penetration, double(std::min(below.minCoeff(), above.minCoeff())));
+      }
+      for (size_t c = 0; c < w.colliders.size(); ++c) {
+        const Vec3f local = ps.position[i] - w.colliders[c].translation;
+        const float depth = colliderDepth(w.colliderRecords[c].geometry, local, sheet.meanEdgeLength);
+        m.penetration = std::max(m.penetration, double(depth));
       }
     }
   }

@@ -3,32 +3,40 @@
 
 #include "engine/src/world_internal.hpp"
 #include "systems/box_collision_system.hpp"
+#include "systems/collider_system.hpp"
 #include "systems/stretch_system.hpp"
 
 namespace crease {
 
 // The last box pass of a substep (see substep) over the particles forEachParticle names:
-// it calls visit(i, radius) for each, i free and radius its sheet's half-thickness. Contacts
-// are found box by box (the same order as findBoxContacts' for one sheet) and solved without
+// it calls visit(i, sheet) for each, i free and sheet the index of its sheet. Contacts are
+// found body by body (the same order as the collide stage's for one sheet) and solved without
 // friction.
 template <class ForEachParticle>
-static void pushOutOfBoxes(WorldState& w, ForEachParticle&& forEachParticle) {
+static void pushOutOfBodies(WorldState& w, ForEachParticle&& forEachParticle) {
   w.contacts.clear();
   for (uint32_t b = 0; b < w.boxes.size(); ++b)
-    forEachParticle([&](uint32_t i, float radius) {
+    forEachParticle([&](uint32_t i, uint32_t sheet) {
+      const float radius = 0.5f * w.sheets[sheet].material.thickness;
       findBoxContact(w.particles, i, w.boxes[b], b, w.boxes[b].min, w.boxes[b].max, radius, 0.0f, w.contacts);
     });
-  solveBoxContacts(w.particles, w.contacts, w.boxes);
+  for (uint32_t c = 0; c < w.colliders.size(); ++c)
+    forEachParticle([&](uint32_t i, uint32_t sheet) {
+      const SheetRecord& s = w.sheets[sheet];
+      findColliderContact(w.particles, i, w.colliderRecords[c].geometry, w.colliders[c], uint32_t(w.boxes.size()) + c,
+                          0.0f, 0.5f * s.material.thickness, s.meanEdgeLength, 0.0f, w.contacts);
+    });
+  solveContacts(w.particles, w.contacts);
 }
 
 void lastBoxPass(WorldState& w) {
   if (w.profile.boxCollisionPasses == 0) return;
   const ParticleStore& ps = w.particles;
-  pushOutOfBoxes(w, [&](auto&& visit) {
-    for (const SheetRecord& s : w.sheets)
-      if (s.systems & kSystemBoxCollision)
+  pushOutOfBodies(w, [&](auto&& visit) {
+    for (uint32_t k = 0; k < w.sheets.size(); ++k)
+      if (const SheetRecord& s = w.sheets[k]; s.systems & kSystemBoxCollision)
         for (uint32_t i = s.particleBegin; i < s.particleBegin + s.particleCount; ++i)
-          if (ps.inverseMass(i) != 0.0f) visit(i, 0.5f * s.material.thickness);
+          if (ps.inverseMass(i) != 0.0f) visit(i, k);
   });
 }
 
@@ -45,10 +53,10 @@ static void buildStrainCapScratch(WorldState& w) {
   for (uint32_t e = 0; e < w.edges.size(); ++e)
     for (uint32_t i : w.edges.particles[e]) cap.edgesOf[next[i]++] = e;
   cap.pending.assign((w.edges.size() + 63) / 64, 0);
-  cap.boxRadius.assign(n, -1.0f);
-  for (const SheetRecord& s : w.sheets)
-    if (s.systems & kSystemBoxCollision)
-      std::fill_n(cap.boxRadius.begin() + s.particleBegin, s.particleCount, 0.5f * s.material.thickness);
+  cap.collidingSheet.assign(n, UINT32_MAX);
+  for (uint32_t k = 0; k < w.sheets.size(); ++k)
+    if (const SheetRecord& s = w.sheets[k]; s.systems & kSystemBoxCollision)
+      std::fill_n(cap.collidingSheet.begin() + s.particleBegin, s.particleCount, k);
   cap.particleMark.assign(n, 0);
   cap.pass = 0;
 }
@@ -151,11 +159,11 @@ bool capStrain(WorldState& w) {
     visits += w.selfContacts.size();  // each read counts against the budget too
     if (full) {
       lastBoxPass(w);
-      for (const BoxContact& c : w.contacts) moved(c.particle);
+      for (const Contact& c : w.contacts) moved(c.particle);
     } else {  // the last box pass over the particles moved
-      pushOutOfBoxes(w, [&](auto&& visit) {
+      pushOutOfBodies(w, [&](auto&& visit) {
         for (uint32_t i : cap.moved)
-          if (const float radius = cap.boxRadius[i]; radius >= 0) visit(i, radius);
+          if (const uint32_t sheet = cap.collidingSheet[i]; sheet != UINT32_MAX) visit(i, sheet);
       });
     }
     ++w.profile.strainCapPasses;

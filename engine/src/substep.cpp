@@ -6,6 +6,7 @@
 #include "engine/src/world_internal.hpp"
 #include "systems/bending_system.hpp"
 #include "systems/box_collision_system.hpp"
+#include "systems/collider_system.hpp"
 #include "systems/jacobi_system.hpp"
 #include "systems/kinematics_system.hpp"
 #include "systems/predict_system.hpp"
@@ -126,7 +127,7 @@ static double lap(std::chrono::steady_clock::time_point& since) {
   return ms;
 }
 
-// 1. Kinematics: keyframed boxes and handles move to their place at the substep's end.
+// 1. Kinematics: keyframed boxes, colliders and handles move to their place at the substep's end.
 static void moveKinematics(WorldState& w, double tEnd) {
   for (size_t b = 0; b < w.boxes.size(); ++b) {
     const Vec3f offset = evaluateKeys(w.boxRecords[b].keys, tEnd);
@@ -135,21 +136,44 @@ static void moveKinematics(WorldState& w, double tEnd) {
     w.boxes[b].min = newMin;
     w.boxes[b].max = w.boxRecords[b].restMax + offset;
   }
+  for (size_t c = 0; c < w.colliders.size(); ++c) {
+    const Vec3f translation = evaluateKeys(w.colliderRecords[c].keys, tEnd);
+    w.colliders[c].displacement = translation - w.colliders[c].translation;
+    w.colliders[c].translation = translation;
+  }
   if (!w.handles.empty()) driveHandles(w.particles, w.handles, tEnd);
 }
 
-// 3. Collide: box contacts of the predicted positions (swept, relative to each box), then
-// each self-colliding sheet's vertex-triangle (and edge-edge) pairs.
-static void collideWithBoxes(WorldState& w) {
+// 3. Collide: box and collider contacts of the predicted positions (swept, relative to each
+// body), then each self-colliding sheet's vertex-triangle (and edge-edge) pairs.
+static void collideWithBodies(WorldState& w) {
   w.contacts.clear();
-  if (!w.boxes.empty())
+  if (!w.boxes.empty() || !w.colliders.empty())
     for (const SheetRecord& s : w.sheets) {
       if (!(s.systems & kSystemBoxCollision)) continue;
-      findBoxContacts(w.particles, s.particleBegin, s.particleBegin + s.particleCount, w.boxes,
-                      s.material.collisionThickness, 0.5f * s.material.thickness, s.material.friction, w.contacts);
+      const size_t begin = s.particleBegin, end = s.particleBegin + s.particleCount;
+      const float margin = s.material.collisionThickness, radius = 0.5f * s.material.thickness;
+      findBoxContacts(w.particles, begin, end, w.boxes, margin, radius, s.material.friction, w.contacts);
+      for (uint32_t c = 0; c < w.colliders.size(); ++c)
+        findColliderContacts(w.particles, begin, end, w.colliderRecords[c].geometry, w.colliders[c],
+                             uint32_t(w.boxes.size()) + c, margin, radius, s.meanEdgeLength,
+                             std::max(w.colliders[c].friction, s.material.friction), w.contacts);
       ++w.profile.boxCollisionPasses;
     }
   w.profile.boxContacts = w.contacts.size();
+}
+
+// What the colliders' contacts gave the sheets this substep (World::colliderContact): a
+// particle's correction x over the substep h is the impulse m x / h.
+static void addColliderImpulses(WorldState& w, float h) {
+  for (ColliderTouch& t : w.colliderTouch) t.particles = 0;
+  for (const Contact& c : w.contacts) {
+    if (c.body < w.boxes.size() || !(c.normalShift > 0)) continue;
+    ColliderTouch& t = w.colliderTouch[c.body - w.boxes.size()];
+    ++t.particles;
+    const Vec3f shift = c.normalShift * c.normal + c.frictionShift;
+    t.impulse += shift.cast<double>() / (double(w.particles.inverseMass(c.particle)) * double(h));
+  }
 }
 
 static void collideWithSelf(WorldState& w, float h) {
@@ -225,7 +249,7 @@ static void solveConstraints(WorldState& w, float h) {
     else
       iterateGaussSeidel(w, complianceScale);
     if (!w.selfContacts.empty()) solveSelfContacts(ps, w.selfContacts);
-    if (!w.contacts.empty()) solveBoxContacts(ps, w.contacts, w.boxes);
+    if (!w.contacts.empty()) solveContacts(ps, w.contacts);
   }
 }
 
@@ -258,12 +282,13 @@ void substep(WorldState& w, float h) {
   forRange(w, ps.size(), [&](size_t b, size_t e) { predictParticles(ps, b, e, w.gravity, h); });
   prof.predictMs += lap(clock);
 
-  collideWithBoxes(w);
+  collideWithBodies(w);
   if (prof.boxCollisionPasses > 0) prof.boxCollisionMs += lap(clock);
   collideWithSelf(w, h);
   if (prof.selfCollisionPasses > 0) prof.selfCollisionMs += lap(clock);
 
   solveConstraints(w, h);
+  if (!w.colliders.empty()) addColliderImpulses(w, h);
   // Contacts come from the predicted positions, so the solve can still drag a particle that
   // had none into a box: the last box pass pushes it out, after the strain cap's passes
   // (each of which ends with it).

@@ -1,4 +1,4 @@
-// World's API: settings, threads, boxes, handles, the step and the queries (sheets.cpp has
+// World's API: settings, threads, boxes, colliders, handles, the step and the queries (sheets.cpp has
 // the sheets, bake.cpp the bake, substep.cpp the substep).
 #include "crease/world.hpp"
 
@@ -166,6 +166,108 @@ Status World::setBoxTarget(BoxId id, Vec3 min, float seconds) {
   return Status::success();
 }
 
+// A collider's shape where it was added, checked: an error names the field.
+static Status colliderGeometry(const ColliderDesc& d, ColliderGeometry* out) {
+  ColliderGeometry g;
+  const auto sized = [&](const char* what) -> Status {
+    if (!std::isfinite(d.radius) || d.radius <= 0) return invalid(std::string(what) + " radius must be positive and finite (m)");
+    return Status::success();
+  };
+  switch (d.shape) {
+    case ColliderShape::kSphere:
+      if (!finite(d.center)) return invalid("sphere center must be finite (m)");
+      if (Status s = sized("sphere"); !s.ok()) return s;
+      g.kind = ColliderKind::kSphere, g.a = toF(d.center), g.radius = d.radius;
+      g.lo = g.a.array() - g.radius, g.hi = g.a.array() + g.radius;
+      break;
+    case ColliderShape::kCapsule:
+      if (!finite(d.a) || !finite(d.b)) return invalid("capsule a and b must be finite (m)");
+      if (Status s = sized("capsule"); !s.ok()) return s;
+      g.kind = ColliderKind::kCapsule, g.a = toF(d.a), g.b = toF(d.b), g.radius = d.radius;
+      g.lo = g.a.cwiseMin(g.b).array() - g.radius, g.hi = g.a.cwiseMax(g.b).array() + g.radius;
+      break;
+    case ColliderShape::kPlane: {
+      const Vec3f n = toF(d.normal);
+      if (!finite(d.point)) return invalid("plane point must be finite (m)");
+      if (!n.allFinite() || !(n.norm() > 0) || !std::isfinite(n.norm())) return invalid("plane normal must be finite and non-zero");
+      g.kind = ColliderKind::kPlane, g.a = toF(d.point), g.b = n.normalized();
+      g.lo = Vec3f::Constant(-INFINITY), g.hi = Vec3f::Constant(INFINITY);
+      break;
+    }
+    case ColliderShape::kMesh: {
+      if (d.vertices.empty() || d.triangles.empty()) return invalid("mesh collider needs vertices and triangles");
+      std::vector<Vec3f> v;
+      for (size_t k = 0; k < d.vertices.size(); ++k) {
+        if (!finite(d.vertices[k])) return invalid("mesh collider vertex " + std::to_string(k) + " must be finite (m)");
+        v.push_back(toF(d.vertices[k]));
+      }
+      for (size_t t = 0; t < d.triangles.size(); ++t) {
+        const auto& tri = d.triangles[t];
+        for (uint32_t i : tri)
+          if (i >= v.size())
+            return invalid("mesh collider triangle " + std::to_string(t) + " names vertex " + std::to_string(i) +
+                           " (there are " + std::to_string(v.size()) + ")");
+        const float area2 = (v[tri[1]] - v[tri[0]]).cross(v[tri[2]] - v[tri[0]]).norm();
+        if (!(area2 > 0) || !std::isfinite(area2)) return invalid("mesh collider triangle " + std::to_string(t) + " has no area");
+      }
+      g.kind = ColliderKind::kMesh;
+      g.mesh = std::make_shared<const MeshBvh>(std::move(v), d.triangles);
+      g.lo = g.mesh->nodes[0].lo, g.hi = g.mesh->nodes[0].hi;
+      break;
+    }
+    default:
+      return invalid("collider shape is not one of sphere, capsule, plane, mesh");
+  }
+  *out = std::move(g);
+  return Status::success();
+}
+
+Status World::addCollider(const ColliderDesc& desc, ColliderId* id) {
+  WorldState& w = *state_;
+  ColliderRecord rec;
+  if (Status s = colliderGeometry(desc, &rec.geometry); !s.ok()) return s;
+  if (!std::isfinite(desc.friction) || desc.friction < 0) return invalid("collider friction must be non-negative and finite");
+  if (Status s = checkKeys(desc.keys, "collider"); !s.ok()) return s;
+  rec.keys = toKeys(desc.keys);
+  w.colliders.push_back({evaluateKeys(rec.keys, w.time), Vec3f::Zero(), desc.friction});
+  w.colliderRecords.push_back(std::move(rec));
+  w.colliderTouch.emplace_back();
+  const uint32_t slot = w.colliderIds.add(uint32_t(w.colliders.size() - 1));
+  if (id) *id = ColliderId{slot, w.colliderIds.generation[slot]};
+  return Status::success();
+}
+
+Status World::removeCollider(ColliderId id) {
+  WorldState& w = *state_;
+  const uint32_t d = w.colliderIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("collider");
+  w.colliders.erase(w.colliders.begin() + d);
+  w.colliderRecords.erase(w.colliderRecords.begin() + d);
+  w.colliderTouch.erase(w.colliderTouch.begin() + d);
+  w.colliderIds.remove(id.index);
+  w.contacts.clear();
+  return Status::success();
+}
+
+Status World::setColliderTarget(ColliderId id, Vec3 offset, float seconds) {
+  WorldState& w = *state_;
+  const uint32_t d = w.colliderIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("collider");
+  if (!finite(offset)) return invalid("collider target must be finite (m)");
+  if (!std::isfinite(seconds) || seconds < 0) return invalid("collider target seconds must be >= 0 and finite");
+  w.colliderRecords[d].keys = keysTo(w.time, w.colliders[d].translation, toF(offset), seconds);
+  return Status::success();
+}
+
+Status World::colliderContact(ColliderId id, ColliderContact* out) const {
+  const WorldState& w = *state_;
+  const uint32_t d = w.colliderIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("collider");
+  const ColliderTouch& t = w.colliderTouch[d];
+  if (out) *out = {t.particles, {float(t.impulse.x()), float(t.impulse.y()), float(t.impulse.z())}};
+  return Status::success();
+}
+
 Status World::addHandle(const HandleDesc& desc, HandleId* id) {
   WorldState& w = *state_;
   const SheetRecord* sheet = findSheet(w, desc.sheet);
@@ -233,6 +335,7 @@ Status World::step(float dt) {
   }
   if (w.needsBake) bake(w);
   w.profile = {};
+  std::fill(w.colliderTouch.begin(), w.colliderTouch.end(), ColliderTouch{});
   auto run = [&] {
     w.profile.substeps = w.solver.substeps;
     for (int s = 0; s < w.solver.substeps; ++s) substep(w, dt / float(w.solver.substeps));

@@ -26,7 +26,7 @@ uint64_t fnvArray(const std::vector<T>& v, uint64_t h) {
 uint64_t structureHash(const WorldState& w) {
   uint64_t h = fnvArray(w.edges.particles, fnvArray(w.stencils.particles, fnvArray(w.pinned, 0)));
   const uint64_t counts[] = {w.particles.size(), w.stencils.restVector.size(), w.sheets.size(), w.boxes.size(),
-                             w.handles.size()};
+                             w.handles.size(), w.colliders.size()};
   h = fnv(counts, sizeof counts, h);
   for (const HandleState& hs : w.handles) h = fnvArray(hs.particles, h);
   return h;
@@ -34,7 +34,7 @@ uint64_t structureHash(const WorldState& w) {
 
 struct SnapshotHeader {
   char magic[4] = {'C', 'R', 'S', 'N'};
-  uint32_t version = 3;  // 3: adaptive substeps (and their count and hold after the time) are gone
+  uint32_t version = 4;  // 4: the colliders' state and keys follow the boxes' ones
   uint64_t payloadSize = 0, structure = 0, payloadHash = 0;
 };
 
@@ -132,7 +132,7 @@ Status World::restore(std::span<const std::byte> in) {
   if (fnv(payload, header.payloadSize) != header.payloadHash) return invalid("snapshot is corrupted (checksum)");
   if (w.needsBake) bake(w);
   if (header.structure != structureHash(w))
-    return invalid("snapshot is of a different world (sheets, constraints, pins, boxes or handles differ)");
+    return invalid("snapshot is of a different world (sheets, constraints, pins, boxes, colliders or handles differ)");
 
   // Read into a copy, then swap it in: a bad buffer leaves the world as it was.
   struct Copy {
@@ -141,8 +141,10 @@ Status World::restore(std::span<const std::byte> in) {
     StencilStore stencils;
     std::vector<BoxState> boxes;
     std::vector<BoxRecord> boxRecords;
+    std::vector<ColliderState> colliders;
+    std::vector<ColliderRecord> colliderRecords;
     std::vector<HandleState> handles;
-  } c{w.time, w.particles, {}, w.boxes, w.boxRecords, w.handles};
+  } c{w.time, w.particles, {}, w.boxes, w.boxRecords, w.colliders, w.colliderRecords, w.handles};
   StencilStore::forEachField(
       [](Field kind, auto& copy, const auto& field) {
         if (kind == Field::kState) copy = field;
@@ -177,6 +179,7 @@ Status World::restore(std::span<const std::byte> in) {
   for (const auto& keys : [&] {
          std::vector<const std::vector<KeyframeF>*> all;
          for (const BoxRecord& r : c.boxRecords) all.push_back(&r.keys);
+         for (const ColliderRecord& r : c.colliderRecords) all.push_back(&r.keys);
          for (const HandleState& h : c.handles) all.push_back(&h.keys);
          return all;
        }())
@@ -192,11 +195,61 @@ Status World::restore(std::span<const std::byte> in) {
       w.stencils, c.stencils);
   w.boxes = std::move(c.boxes);
   w.boxRecords = std::move(c.boxRecords);
+  w.colliders = std::move(c.colliders);
+  w.colliderRecords = std::move(c.colliderRecords);
   w.handles = std::move(c.handles);
   w.contacts.clear();
   w.selfContacts.clear();
   w.health = {};  // every restored value was checked finite
   return Status::success();
+}
+
+// A circle of radius r about centre c in the plane of unit vectors u and v, in 24 chords.
+static void drawCircle(const DebugDraw& draw, const Vec3f& c, const Vec3f& u, const Vec3f& v, float r, uint32_t rgba) {
+  constexpr int kChords = 24;
+  for (int k = 0; k < kChords; ++k) {
+    const float a0 = 2.0f * float(M_PI) * float(k) / kChords, a1 = 2.0f * float(M_PI) * float(k + 1) / kChords;
+    draw.line(draw.context, toV(c + r * (std::cos(a0) * u + std::sin(a0) * v)),
+              toV(c + r * (std::cos(a1) * u + std::sin(a1) * v)), rgba);
+  }
+}
+
+static void drawCollider(const DebugDraw& draw, const ColliderGeometry& g, const Vec3f& at) {
+  constexpr uint32_t kColour = 0xc08040ffu;
+  // Two unit vectors across n.
+  const auto across = [](const Vec3f& n) {
+    const Vec3f u = (std::abs(n.x()) < 0.9f ? Vec3f::UnitX() : Vec3f::UnitY()).cross(n).normalized();
+    return std::pair{u, Vec3f(n.cross(u))};
+  };
+  switch (g.kind) {
+    case ColliderKind::kSphere:
+      for (const Vec3f& n : std::array<Vec3f, 3>{Vec3f::UnitX(), Vec3f::UnitY(), Vec3f::UnitZ()}) {
+        const auto [u, v] = across(n);
+        drawCircle(draw, g.a + at, u, v, g.radius, kColour);
+      }
+      break;
+    case ColliderKind::kCapsule: {
+      const Vec3f axis = g.b - g.a;
+      const auto [u, v] = across(axis.norm() > 0 ? Vec3f(axis.normalized()) : Vec3f::UnitY());
+      for (const Vec3f& end : std::array<Vec3f, 2>{g.a, g.b}) drawCircle(draw, end + at, u, v, g.radius, kColour);
+      for (const Vec3f& side : std::array<Vec3f, 4>{u, v, -u, -v})
+        draw.line(draw.context, toV(g.a + at + g.radius * side), toV(g.b + at + g.radius * side), kColour);
+      break;
+    }
+    case ColliderKind::kPlane: {
+      const auto [u, v] = across(g.b);
+      const Vec3f p = g.a + at;
+      draw.line(draw.context, toV(p - u), toV(p + u), kColour);
+      draw.line(draw.context, toV(p - v), toV(p + v), kColour);
+      draw.line(draw.context, toV(p), toV(p + 0.1f * g.b), kColour);
+      break;
+    }
+    case ColliderKind::kMesh:
+      for (const auto& t : g.mesh->triangles)
+        for (int k = 0; k < 3; ++k)
+          draw.line(draw.context, toV(g.mesh->vertices[t[k]] + at), toV(g.mesh->vertices[t[(k + 1) % 3]] + at), kColour);
+      break;
+  }
 }
 
 void World::debugDraw(const DebugDraw& draw) const {
@@ -238,6 +291,8 @@ void World::debugDraw(const DebugDraw& draw) const {
         for (int axis : {1, 2, 4})
           if (!(k & axis)) draw.line(draw.context, corner(k), corner(k | axis), 0xa0a0a0ffu);
     }
+  if (draw.line && (draw.flags & kDrawColliders))
+    for (size_t c = 0; c < w.colliders.size(); ++c) drawCollider(draw, w.colliderRecords[c].geometry, w.colliders[c].translation);
 }
 
 }  // namespace crease

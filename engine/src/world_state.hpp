@@ -16,6 +16,7 @@
 #include "ecs/stencil_store.hpp"
 #include "ecs/tether_store.hpp"
 #include "systems/box_collision_system.hpp"
+#include "systems/collider_system.hpp"
 #include "systems/colouring_system.hpp"
 #include "systems/global_step_system.hpp"
 #include "systems/jacobi_system.hpp"
@@ -50,6 +51,17 @@ struct SheetRecord {
 struct BoxRecord {
   Vec3f restMin, restMax;  // m
   std::vector<KeyframeF> keys;
+};
+
+struct ColliderRecord {
+  ColliderGeometry geometry;  // where it was added
+  std::vector<KeyframeF> keys;
+};
+
+// What a collider did in the current (or last) step: World::colliderContact.
+struct ColliderTouch {
+  size_t particles = 0;  // in the last substep
+  Vec3d impulse = Vec3d::Zero();
 };
 
 // Entity ids are a slot and a generation: the slot maps to the entity's place in its dense
@@ -110,7 +122,7 @@ inline uint32_t sweptEnd(const SweepRanges& r) { return r.hasLate ? r.start[r.la
 // passes after the first, which visit the edges at those particles, where those edges are.
 struct StrainCapScratch {
   std::vector<uint32_t> edgeStart, edgesOf;  // particle i's edges: edgesOf[edgeStart[i], edgeStart[i + 1])
-  std::vector<float> boxRadius;  // per particle: its sheet's half-thickness, or -1 without box collision
+  std::vector<uint32_t> collidingSheet;  // per particle: its sheet's index, or UINT32_MAX without box collision
   std::vector<uint64_t> pending;  // a bit per edge: left to visit in this pass (all clear between passes)
   std::vector<uint32_t> particleMark;  // the pass that last moved it
   std::vector<uint32_t> moved;  // the particles this pass moved
@@ -129,11 +141,14 @@ class WorldState {
   std::vector<SheetRecord> sheets;
   std::vector<BoxRecord> boxRecords;
   std::vector<BoxState> boxes;      // current box state, index-aligned with boxRecords
+  std::vector<ColliderRecord> colliderRecords;
+  std::vector<ColliderState> colliders;  // index-aligned with colliderRecords
+  std::vector<ColliderTouch> colliderTouch;  // index-aligned too
   std::vector<HandleState> handles;
-  std::vector<BoxContact> contacts; // rebuilt every substep
+  std::vector<Contact> contacts;    // with boxes, then colliders (Contact::body); rebuilt every substep
   std::vector<SelfContact> selfContacts;  // rebuilt every substep
   std::vector<PlasticMaterial> plasticMaterials;  // per sheet
-  IdSlots sheetIds, boxIds, handleIds;  // id slots of sheets, boxes (and boxRecords), handles
+  IdSlots sheetIds, boxIds, handleIds, colliderIds;  // id slots of sheets, boxes, handles, colliders
   bool anyPlasticity = false, anyDamage = false;
 
   Vec3f gravity{0.0f, -9.81f, 0.0f};
@@ -210,6 +225,8 @@ void forEachDynamicArray(W& w, Fixed&& f, Sized&& g) {
   StencilStore::forEachField(state, w.stencils);
   f(w.boxes);
   for (auto& r : w.boxRecords) g(r.keys);
+  f(w.colliders);
+  for (auto& r : w.colliderRecords) g(r.keys);
   for (auto& h : w.handles) f(h.releasedInverseMass), f(std::span(&h.driving, 1)), g(h.keys);
 }
 

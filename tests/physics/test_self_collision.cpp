@@ -29,7 +29,7 @@ TEST_CASE("self-collision: the crumple never intersects itself", "[physics][coll
   const Metrics m = test::runSceneFile("crumple.json");
   REQUIRE(m.finite);
   CHECK(m.maxSelfIntersections == 0);
-  CHECK(m.maxBoxPenetration <= 1e-4);  // the paper's thickness: the walls hold it
+  CHECK(m.maxPenetration <= 1e-4);  // the paper's thickness: the walls hold it
   // Domed, it never snaps: kinetic energy peaks at 1.2e-3 J. Flat, it stored the crush in its
   // plane and snapped up at 0.7 s with 8.0e-3 J.
   CHECK(m.maxKineticEnergy < 2.5e-3);

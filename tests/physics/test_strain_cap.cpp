@@ -57,7 +57,7 @@ TEST_CASE("strain cap: the swing at 1 x 2 holds together with it and stretches s
   CHECK(on.maxSelfIntersections == 0);
   CHECK(off.strainCapPasses == 0);
   CHECK(on.strainCapPasses > 0);
-  CHECK(on.maxBoxPenetration <= 0.5 * 1e-4);  // the paper's half-thickness at most
+  CHECK(on.maxPenetration <= 0.5 * 1e-4);  // the paper's half-thickness at most
   CHECK(on.maxMechanicalEnergyGain <= off.maxMechanicalEnergyGain);
   // At 1/30 s with the suite's 2 x 20 the edges reach 2.8x their length without it.
   const Metrics slow = test::runSceneFile("stress/swing.json", {"solver.dt=0.0333333"});

@@ -95,8 +95,8 @@ TEST_CASE("stress: the checks name what went wrong", "[stress]") {
   };
   using Catch::Matchers::Contains;
   CHECK_THAT(failing([](Metrics& m) { m.finite = false, m.error = "step 3: particle 7"; }), Contains("non-finite") && Contains("particle 7"));
-  CHECK_THAT(failing([](Metrics& m) { m.maxBoxPenetration = 2e-4; }), Contains("inside a box by 0.2 mm"));
-  CHECK(failing([](Metrics& m) { m.maxBoxPenetration = 0.9e-4; }).empty());  // within the paper's thickness
+  CHECK_THAT(failing([](Metrics& m) { m.maxPenetration = 2e-4; }), Contains("inside a box or collider by 0.2 mm"));
+  CHECK(failing([](Metrics& m) { m.maxPenetration = 0.9e-4; }).empty());  // within the paper's thickness
   CHECK_THAT(failing([](Metrics& m) { m.maxSelfIntersections = 3; }), Contains("3 intersecting"));
   CHECK_THAT(failing([](Metrics& m) { m.maxEdgeStrain = 0.06; }), Contains("end strain 0.06"));
   CHECK_THAT(failing([](Metrics& m) { m.peakEdgeStrain = 1.5; }), Contains("peak strain 1.5"));

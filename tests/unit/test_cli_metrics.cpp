@@ -98,7 +98,7 @@ TEST_CASE("command line: --trace writes a row per step that agrees with the metr
   CHECK(peak == Approx(m["peak_edge_strain"].get<double>()));
   CHECK(kinetic == Approx(m["max_kinetic_energy_j"].get<double>()));
   CHECK(std::max(gain, 0.0) == Approx(m["max_mechanical_energy_gain_j"].get<double>()).margin(1e-12));
-  CHECK(penetration == Approx(m["max_box_penetration_m"].get<double>()).margin(1e-12));
+  CHECK(penetration == Approx(m["max_penetration_m"].get<double>()).margin(1e-12));
   CHECK(capPasses == m["strain_cap_passes"].get<double>());
   const std::vector<double>& last = rows.back();
   CHECK(last[6] == Approx(m["max_edge_strain"].get<double>()));

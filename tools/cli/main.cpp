@@ -70,6 +70,7 @@ int main(int argc, char** argv) {
 
   try {
     const crease::Scene scene = crease::loadScene(sceneFile, overrides, maxParticles);
+    for (const std::string& w : scene.warnings) std::cerr << "crease: " << w << "\n";
     if (validate->parsed()) {
       crease::World world;
       crease::buildWorld(scene, world);
@@ -92,6 +93,7 @@ int main(int argc, char** argv) {
                 << "pins       " << scene.pins.size() << "\n"
                 << "handles    " << scene.handles.size() << "\n"
                 << "boxes      " << scene.boxes.size() << "\n"
+                << "colliders  " << scene.colliders.size() << "\n"
                 << "systems    " << joined(scene.systems) << "\n"
                 << "solver     " << crease::methodName(scene.solver.method) << ", global "
                 << crease::globalSolveName(i.globalSolve) << ", dt " << scene.dt << " s, "

@@ -42,7 +42,7 @@ struct Viewer {
   bool playing = true;
   float timeScale = 1.0f;
   double owed = 0;  // scene time the frames have asked for and the steps not yet taken (s)
-  uint32_t drawFlags = kDrawBoxes | kDrawPins;
+  uint32_t drawFlags = kDrawBoxes | kDrawColliders | kDrawPins;
   enum Drag { kNone, kGrab, kOrbit, kPan } drag = kNone;
   double lastX = 0, lastY = 0;
   std::vector<std::string> scenes;  // the picker's files
@@ -276,6 +276,7 @@ void drawPanel(Viewer& v) {
       flag("damage", kDrawDamage);
       flag("pins and handles", kDrawPins);
       flag("boxes", kDrawBoxes);
+      flag("colliders", kDrawColliders);
     }
   }
   ImGui::TextWrapped("drag the sheet: grab; drag elsewhere: orbit; right drag: pan; wheel: zoom; "

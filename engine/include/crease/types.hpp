@@ -38,5 +38,8 @@ struct BoxId {
 struct HandleId {
   uint32_t index = UINT32_MAX, generation = 0;
 };
+struct ColliderId {
+  uint32_t index = UINT32_MAX, generation = 0;
+};
 
 }  // namespace crease

@@ -1,5 +1,5 @@
 #pragma once
-// The Crease world: sheets of paper, boxes that press them and handles that pull them.
+// The Crease world: sheets of paper, boxes and colliders that press them, handles that pull them.
 // Units are SI: m, kg, s, N.
 #include <array>
 #include <cstddef>
@@ -91,13 +91,37 @@ struct SheetDesc {
 
 struct Keyframe {
   float time = 0;  // s
-  Vec3 offset;     // m, relative to the rest position (handles) or the box's own min and max
+  Vec3 offset;     // m, from the rest position (handles), the box's own min and max, or where the collider was added
 };
 
 struct BoxDesc {
   Vec3 min, max;       // m, axis-aligned, min <= max on every axis
   float friction = 0.5f;  // Coulomb coefficient, >= 0 (the contact uses the larger of box and sheet)
   std::vector<Keyframe> keys;  // empty = static
+};
+
+enum class ColliderShape { kSphere, kCapsule, kPlane, kMesh };
+
+// A collider a sheet with kSystemBoxCollision meets as it meets boxes: a sphere (center,
+// radius), a capsule (the segment a-b, radius), a half-space (solid below the plane through
+// point with the outward normal) or a one-sided triangle mesh (outside where its
+// counter-clockwise triangles face; open meshes allowed). Moved only by translations.
+struct ColliderDesc {
+  ColliderShape shape = ColliderShape::kSphere;
+  Vec3 center;                                     // sphere, m
+  float radius = 0;                                // sphere and capsule, m, > 0
+  Vec3 a, b;                                       // capsule, m
+  Vec3 point, normal;                              // plane, m; normal non-zero (it is normalized)
+  std::vector<Vec3> vertices;                      // mesh, m
+  std::vector<std::array<uint32_t, 3>> triangles;  // mesh, each of positive area
+  float friction = 0.5f;        // Coulomb coefficient, >= 0 (the contact uses the larger of collider and sheet)
+  std::vector<Keyframe> keys;   // translations from where it was added; empty = static
+};
+
+// What a collider did in the last step.
+struct ColliderContact {
+  size_t particles = 0;  // particles it pushed in the step's last substep
+  Vec3 impulse;          // N s, summed over the step: what it gave the sheets (resting on top: y > 0)
 };
 
 struct HandleDesc {
@@ -134,7 +158,7 @@ struct SheetMeasures {
   // J: kinetic + potential + bending + the stretch energy of compliant edges (none under
   // kPbd, which holds them rigid); particles without mass (pinned, driven) carry none.
   double totalEnergy = 0;
-  double boxPenetration = 0;   // m, the deepest any free particle is inside a box (pins may be)
+  double penetration = 0;      // m, the deepest any free particle is inside a box or collider (pins may be)
   double maxDrop = 0;          // m, largest downward displacement from the rest position (>= 0)
   double maxSpeed = 0;         // m/s
   Vec3 momentum;               // of the free particles, kg m/s
@@ -174,7 +198,8 @@ enum DebugDrawFlags : uint32_t {
   kDrawCreases = 1u << 2,            // hinges that have yielded, blue
   kDrawPins = 1u << 3,               // pinned and handle-driven particles
   kDrawBoxes = 1u << 4,              // the boxes' twelve edges
-  kDrawAll = 0x1fu,
+  kDrawColliders = 1u << 5,          // spheres and capsules as circles, planes as a cross, meshes' edges
+  kDrawAll = 0x3fu,
 };
 
 struct DebugDraw {
@@ -224,6 +249,12 @@ class World {
   // Moves the box so its min corner reaches `min` (m) `seconds` from now, linearly; replaces
   // its keyframes. (0 jumps there in the next substep: give fast boxes a time to travel.)
   Status setBoxTarget(BoxId box, Vec3 min, float seconds);
+  Status addCollider(const ColliderDesc& desc, ColliderId* id);
+  Status removeCollider(ColliderId collider);
+  // Moves the collider to where it was added plus `offset` (m) `seconds` from now, linearly;
+  // replaces its keyframes.
+  Status setColliderTarget(ColliderId collider, Vec3 offset, float seconds);
+  Status colliderContact(ColliderId collider, ColliderContact* out) const;
   Status addHandle(const HandleDesc& desc, HandleId* id);
   Status removeHandle(HandleId handle);         // its particles get their mass back
   // Moves the handle's particles to rest + offset (m) `seconds` from now, linearly; replaces
