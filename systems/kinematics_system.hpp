@@ -29,13 +29,14 @@ inline Vec3f evaluateKeys(const std::vector<KeyframeF>& keys, double t) {
 
 struct HandleState {
   std::vector<uint32_t> particles;       // global indices
+  std::vector<Vec3f> anchor;             // where each is driven to at a zero offset, m
   std::vector<float> releasedInverseMass;  // inverse masses to restore at release, 1/kg
   std::vector<KeyframeF> keys;
   double release;                        // s
   uint8_t driving = 1;  // 1 while driving, 0 once released (a byte: snapshots copy it)
 };
 
-// Drives each active handle's particles to rest + offset(tEnd); releases handles whose
+// Drives each active handle's particles to anchor + offset(tEnd); releases handles whose
 // time has come, giving their particles back their inverse mass.
 inline void driveHandles(ParticleStore& ps, std::vector<HandleState>& handles, double tEnd) {
   for (HandleState& h : handles) {
@@ -46,7 +47,7 @@ inline void driveHandles(ParticleStore& ps, std::vector<HandleState>& handles, d
       continue;
     }
     const Vec3f offset = evaluateKeys(h.keys, tEnd);
-    for (uint32_t i : h.particles) ps.p(i) = ps.rest[i] + offset;
+    for (size_t k = 0; k < h.particles.size(); ++k) ps.p(h.particles[k]) = h.anchor[k] + offset;
   }
 }
 

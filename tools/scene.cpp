@@ -567,7 +567,7 @@ SheetId buildWorld(const Scene& scene, World& world) {
   for (size_t c = 0; c < scene.colliders.size(); ++c)
     check(world.addCollider(scene.colliders[c], nullptr), "colliders[" + std::to_string(c) + "]");
   for (size_t k = 0; k < scene.handles.size(); ++k) {
-    HandleDesc h{sheet, scene.handles[k].particles, scene.handles[k].keys, scene.handles[k].release};
+    HandleDesc h{sheet, scene.handles[k].particles, true, scene.handles[k].keys, scene.handles[k].release};
     check(world.addHandle(h, nullptr), "handles[" + std::to_string(k) + "]");
   }
   if (scene.foldLine && std::isnan(world.foldAngleDeg(sheet, *scene.foldLine)))

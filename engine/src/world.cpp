@@ -155,14 +155,14 @@ static std::vector<KeyframeF> keysTo(double now, const Vec3f& current, const Vec
   return {{float(now), current}, {float(now + seconds), target}};
 }
 
-Status World::setBoxTarget(BoxId id, Vec3 min, float seconds) {
+Status World::setBoxTarget(BoxId id, Vec3 offset, float seconds) {
   WorldState& w = *state_;
   const uint32_t d = w.boxIds.find(id.index, id.generation);
   if (d == IdSlots::kFree) return staleId("box");
-  if (!finite(min)) return invalid("box target must be finite (m)");
+  if (!finite(offset)) return invalid("box target must be finite (m)");
   if (!std::isfinite(seconds) || seconds < 0) return invalid("box target seconds must be >= 0 and finite");
   BoxRecord& r = w.boxRecords[d];
-  r.keys = keysTo(w.time, w.boxes[d].min - r.restMin, toF(min) - r.restMin, seconds);
+  r.keys = keysTo(w.time, w.boxes[d].min - r.restMin, toF(offset), seconds);
   return Status::success();
 }
 
@@ -288,6 +288,7 @@ Status World::addHandle(const HandleDesc& desc, HandleId* id) {
       return invalid("handle particle " + std::to_string(local) + " is listed twice");
     h.particles.push_back(i);
   }
+  for (uint32_t i : h.particles) h.anchor.push_back(desc.offsetsFromRest ? w.particles.rest[i] : w.particles.position[i]);
   h.keys = toKeys(desc.keys);
   h.release = desc.release;
   for (uint32_t i : h.particles) {

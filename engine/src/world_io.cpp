@@ -174,8 +174,10 @@ Status World::restore(std::span<const std::byte> in) {
     if (!finite || (w.pinned[i] && c.particles.inverseMass(i) != 0))
       return invalid("snapshot particle " + std::to_string(i) + " is not finite, or has mass where it is pinned");
   }
-  for (const HandleState& h : c.handles)
-    if (h.driving > 1) return invalid("snapshot handle state is malformed");
+  for (const HandleState& h : c.handles) {
+    const bool anchored = std::all_of(h.anchor.begin(), h.anchor.end(), [](const Vec3f& a) { return a.allFinite(); });
+    if (h.driving > 1 || !anchored) return invalid("snapshot handle state is malformed");
+  }
   for (const auto& keys : [&] {
          std::vector<const std::vector<KeyframeF>*> all;
          for (const BoxRecord& r : c.boxRecords) all.push_back(&r.keys);

@@ -227,7 +227,7 @@ void forEachDynamicArray(W& w, Fixed&& f, Sized&& g) {
   for (auto& r : w.boxRecords) g(r.keys);
   f(w.colliders);
   for (auto& r : w.colliderRecords) g(r.keys);
-  for (auto& h : w.handles) f(h.releasedInverseMass), f(std::span(&h.driving, 1)), g(h.keys);
+  for (auto& h : w.handles) f(h.anchor), f(h.releasedInverseMass), f(std::span(&h.driving, 1)), g(h.keys);
 }
 
 }  // namespace crease

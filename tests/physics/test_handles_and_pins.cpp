@@ -77,3 +77,41 @@ TEST_CASE("mesh: a sheet from an OBJ file runs like the same grid", "[physics][m
   CHECK(fromMesh.particles == 121);
   CHECK(fromMesh.maxDrop == Approx(fromGrid.maxDrop).epsilon(1e-3));
 }
+
+TEST_CASE("handles: a grab holds a fallen sheet where it lies, and targets move it from there", "[physics][handles]") {
+  // A sheet dropped 30 cm onto a floor. Offsets from the rest position would yank the grabbed
+  // corner 30 cm back up in one step; from where it lies, the next step strains nothing.
+  const auto grabbed = [](bool fromRest, double* strain) {
+    World world;
+    SheetId id;
+    REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(0.2f, 11, {0, 0.3f, 0}),
+                                           kSystemStretch | kSystemBend | kSystemBoxCollision),
+                           &id)
+                .ok());
+    REQUIRE(world.addBox({{-1, -0.1f, -1}, {1, 0, 1}, 0.5f, {}}, nullptr).ok());
+    for (int k = 0; k < 90; ++k) REQUIRE(world.step(1.0f / 60).ok());
+    std::vector<Vec3> x(world.particleCount(id));
+    REQUIRE(world.copyPositions(id, x).ok());
+    const Vec3 lying = x[0];
+    HandleDesc h;
+    h.sheet = id;
+    h.particles = {0};
+    h.offsetsFromRest = fromRest;
+    HandleId handle;
+    REQUIRE(world.addHandle(h, &handle).ok());
+    REQUIRE(world.step(1.0f / 60).ok());
+    *strain = world.measure(id).maxEdgeStrain;
+    REQUIRE(world.setHandleTarget(handle, {0, 0.05f, 0}, 0.5f).ok());
+    for (int k = 0; k < 40; ++k) REQUIRE(world.step(1.0f / 60).ok());
+    REQUIRE(world.copyPositions(id, x).ok());
+    return std::array<Vec3, 2>{lying, x[0]};
+  };
+  double strain = 0, yanked = 0;
+  const auto [lying, lifted] = grabbed(false, &strain);
+  CHECK(lying.y < 1e-3);  // it had landed
+  CHECK(strain < 0.01);
+  CHECK(lifted.x == Approx(lying.x).margin(1e-6));
+  CHECK(lifted.y == Approx(lying.y + 0.05f).margin(1e-6));
+  grabbed(true, &yanked);
+  CHECK(yanked > 0.1);  // the failure offsets from rest give
+}

@@ -258,7 +258,7 @@ TEST_CASE("embedding: unpin gives a particle back its own mass, and targets move
 
   BoxId box;
   REQUIRE(world.addBox({{-1, -0.2f, -1}, {1, -0.1f, 1}, 0.5f, {}}, &box).ok());
-  REQUIRE(world.setBoxTarget(box, {-1, -0.3f, -1}, 0.5f).ok());
+  REQUIRE(world.setBoxTarget(box, {0, -0.1f, 0}, 0.5f).ok());  // from where it was added
   HandleId handle;
   HandleDesc hd;
   hd.sheet = id;

@@ -39,6 +39,7 @@ TEST_CASE("world: a handle added after the first step follows its keys exactly",
   HandleDesc h;
   h.sheet = id;
   h.particles = {35};  // the far corner
+  h.offsetsFromRest = true;
   h.keys = {{0.0f, {0, 0, 0}}, {10.0f, {0, 0, 0}}};  // held at its rest position
   REQUIRE(world.addHandle(h, nullptr).ok());
   for (int k = 0; k < 30; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());

@@ -142,7 +142,6 @@ bool Session::grab(const Ray& ray, Vec3 normal) {
   HandleDesc h;
   h.sheet = sheet_;
   h.particles = {grabbed_};
-  h.keys = {{float(world_->time()), positions_[grabbed_] - rest_[grabbed_]}};  // held where it is
   HandleId id;
   if (!world_->addHandle(h, &id).ok()) return false;  // a particle a scene handle drives
   handle_ = id;
@@ -158,7 +157,7 @@ void Session::drag(const Ray& ray) {
   const float t = dot(planePoint_ - ray.origin, planeNormal_) / along;
   if (!(t > 0)) return;
   target_ = ray.origin + t * ray.direction;
-  world_->setHandleTarget(*handle_, target_ - rest_[grabbed_], scene_.dt);
+  world_->setHandleTarget(*handle_, target_ - planePoint_, scene_.dt);
 }
 
 void Session::release() {
@@ -195,7 +194,7 @@ void Session::dropBox() {
   box.max = {centre.x + half, hi.y + 0.02f + height, centre.z + half};
   BoxId id;
   if (!world_->addBox(box, &id).ok()) return;
-  world_->setBoxTarget(id, {box.min.x, floor + m.thickness + 2 * collision, box.min.z}, 0.5f);
+  world_->setBoxTarget(id, {0, floor + m.thickness + 2 * collision - box.min.y, 0}, 0.5f);
 }
 
 }  // namespace crease::view

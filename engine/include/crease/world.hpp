@@ -91,7 +91,7 @@ struct SheetDesc {
 
 struct Keyframe {
   float time = 0;  // s
-  Vec3 offset;     // m, from the rest position (handles), the box's own min and max, or where the collider was added
+  Vec3 offset;     // m, from where the box, collider or handle's particles were when added (HandleDesc)
 };
 
 struct BoxDesc {
@@ -127,7 +127,10 @@ struct ColliderContact {
 struct HandleDesc {
   SheetId sheet;
   std::vector<uint32_t> particles;  // sheet-local particle indices
-  std::vector<Keyframe> keys;       // offsets from the particles' rest positions
+  // Offsets from where the particles are when the handle is added (a grab holds the paper
+  // where it lies), or from their rest positions; the two agree before the first step.
+  bool offsetsFromRest = false;
+  std::vector<Keyframe> keys;       // empty: held where they are
   float release = std::numeric_limits<float>::infinity();  // s: stops driving then
 };
 
@@ -246,19 +249,16 @@ class World {
   Status unpin(SheetId sheet, std::span<const uint32_t> particles);  // back to their own mass
   Status addBox(const BoxDesc& desc, BoxId* id);
   Status removeBox(BoxId box);
-  // Moves the box so its min corner reaches `min` (m) `seconds` from now, linearly; replaces
-  // its keyframes. (0 jumps there in the next substep: give fast boxes a time to travel.)
-  Status setBoxTarget(BoxId box, Vec3 min, float seconds);
+  // Targets: boxes, colliders and handles alike move to where they were added plus `offset`
+  // (m), reached `seconds` from now, linearly; each replaces the keyframes. (0 jumps there in
+  // the next substep: give fast bodies a time to travel.)
+  Status setBoxTarget(BoxId box, Vec3 offset, float seconds);
   Status addCollider(const ColliderDesc& desc, ColliderId* id);
   Status removeCollider(ColliderId collider);
-  // Moves the collider to where it was added plus `offset` (m) `seconds` from now, linearly;
-  // replaces its keyframes.
   Status setColliderTarget(ColliderId collider, Vec3 offset, float seconds);
   Status colliderContact(ColliderId collider, ColliderContact* out) const;
   Status addHandle(const HandleDesc& desc, HandleId* id);
   Status removeHandle(HandleId handle);         // its particles get their mass back
-  // Moves the handle's particles to rest + offset (m) `seconds` from now, linearly; replaces
-  // its keyframes.
   Status setHandleTarget(HandleId handle, Vec3 offset, float seconds);
 
   // Advances by dt seconds (substeps of dt / substeps). Returns kNonFinite (naming the
