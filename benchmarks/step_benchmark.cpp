@@ -110,6 +110,68 @@ void BM_ThreadSpeedup(benchmark::State& state) {
   state.counters["speedup"] = one / two;
 }
 
+// The step after a change a game makes at any time, against a steady step, in one process:
+// an n x n sheet (1 cm cells) hung by two corners at the default solver. Each iteration times
+// a steady step, makes the change, times the step after it, and undoes the change (untimed,
+// with a step of its own). Reports the medians and their ratio (issue 33: at most 3x).
+enum Change { kPin, kUnpin, kAddHandle, kRemoveHandle, kToPbd, kToSerial };
+const char* kChangeNames[] = {"pin", "unpin", "add-handle", "remove-handle", "method-pbd", "method-serial-gs"};
+
+void BM_Hitch(benchmark::State& state) {
+  const int n = int(state.range(0));
+  const Change change = Change(state.range(1));
+  World world;
+  SheetId id;
+  if (!world.addSheet(flatSheet(n), &id).ok()) return state.SkipWithError("sheet refused");
+  const uint32_t corners[] = {0, uint32_t(n - 1)}, middle[] = {uint32_t(n * (n / 2) + n / 2)};
+  world.pin(id, corners);
+  if (change == kUnpin) world.pin(id, middle);
+  for (int k = 0; k < 30; ++k) world.step(1.0f / 60.0f);
+  HandleId handle;
+  const auto timedStep = [&] {
+    const auto start = std::chrono::steady_clock::now();
+    world.step(1.0f / 60.0f);
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  };
+  HandleDesc grab;
+  grab.sheet = id;
+  grab.particles = {middle[0]};
+  if (change == kRemoveHandle) world.addHandle(grab, &handle);
+  SolverSettings other;
+  other.method = change == kToSerial ? SolverMethod::kSerialGaussSeidel : SolverMethod::kPbd;
+  std::vector<double> steady, after;
+  for (auto _ : state) {
+    steady.push_back(timedStep());
+    switch (change) {  // the change, timed in the step after it, then undone
+      case kPin: world.pin(id, middle); break;
+      case kUnpin: world.unpin(id, middle); break;
+      case kAddHandle: world.addHandle(grab, &handle); break;
+      case kRemoveHandle: world.removeHandle(handle); break;
+      case kToPbd:
+      case kToSerial: world.setSolver(other); break;
+    }
+    after.push_back(timedStep());
+    switch (change) {
+      case kPin: world.unpin(id, middle); break;
+      case kUnpin: world.pin(id, middle); break;
+      case kAddHandle: world.removeHandle(handle); break;
+      case kRemoveHandle: world.addHandle(grab, &handle); break;
+      case kToPbd:
+      case kToSerial: world.setSolver({}); break;
+    }
+    world.step(1.0f / 60.0f);
+  }
+  const auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const double a = median(steady), b = median(after);
+  state.SetLabel(kChangeNames[change]);
+  state.counters["ms_steady"] = a;
+  state.counters["ms_after"] = b;
+  state.counters["ratio"] = b / a;
+}
+
 void sweep(benchmark::internal::Benchmark* b) {
   b->ArgNames({"n", "threads", "variant"});
   for (int n : {11, 64, 128, 256, 512})
@@ -124,5 +186,11 @@ void sweep(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_Step)->Apply(sweep)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ThreadSpeedup)->ArgName("n")->Arg(256)->Arg(512)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+BENCHMARK(BM_Hitch)
+    ->ArgNames({"n", "change"})
+    ->ArgsProduct({{128, 256}, {kPin, kUnpin, kAddHandle, kRemoveHandle, kToPbd, kToSerial}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 BENCHMARK_MAIN();

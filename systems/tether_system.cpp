@@ -219,10 +219,19 @@ void buildTethers(const ParticleStore& ps, const std::vector<uint8_t>& pinned, s
       out.length.push_back({first.first, second.first});
     };
 
-    const std::vector<std::array<uint32_t, 4>> halfEdges = sortedHalfEdges(sheet);
-    const Vec3d normal = flatNormal(ps, sheet);
-    const bool flat = normal != Vec3d::Zero();
-    if (flat && convexOutline(ps, sheet, normal, halfEdges)) {
+    TetherShape& shape = *sheet.shape;
+    if (!shape.analysed) {
+      shape.halfEdges = sortedHalfEdges(sheet);
+      shape.normal = flatNormal(ps, sheet);
+      shape.flat = shape.normal != Vec3d::Zero();
+      shape.convex = shape.flat && convexOutline(ps, sheet, shape.normal, shape.halfEdges);
+      if (shape.convex) shape.halfEdges = {};  // straight lines need no paths
+      shape.analysed = true;
+    }
+    const std::vector<std::array<uint32_t, 4>>& halfEdges = shape.halfEdges;
+    const Vec3d& normal = shape.normal;
+    const bool flat = shape.flat;
+    if (shape.convex) {
       std::vector<std::pair<uint32_t, uint32_t>> anchors;  // each piece's pins, sampled
       for (size_t first = 0; first < pins.size();) {
         size_t last = first;

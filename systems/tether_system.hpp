@@ -68,10 +68,21 @@ inline void solveCornerTies(const TetherStore& ts, ParticleStore& ps, size_t beg
   }
 }
 
-// A sheet to tether: its particles [begin, end) and its triangles (indices from begin).
+// What tethering needs of a sheet's rest shape, whatever its pins: found on its first bake
+// and kept, so new pins cost only the way to them.
+struct TetherShape {
+  bool analysed = false;
+  bool flat = false, convex = false;  // convex: a flat sheet whose outline is (straight lines)
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // of a flat sheet
+  std::vector<std::array<uint32_t, 4>> halfEdges;    // sorted (see tether_system.cpp); not if convex
+};
+
+// A sheet to tether: its particles [begin, end), its triangles (indices from begin) and the
+// cache of its shape.
 struct TetherSheet {
   uint32_t begin = 0, end = 0;
   std::span<const std::array<uint32_t, 3>> triangles;
+  TetherShape* shape = nullptr;
 };
 
 // Ties every free particle of each sheet to its two nearest pins on the same connected piece

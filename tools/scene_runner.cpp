@@ -78,8 +78,6 @@ MetricsRecorder::MetricsRecorder(const Scene& scene, const World& world, SheetId
   m_.particles = info.particles;
   m_.edges = info.edges;
   m_.stencils = info.stencils;
-  m_.stretchColours = info.stretchColours;
-  m_.bendColours = info.bendColours;
   m_.threads = info.threads;
   m_.substeps = scene.solver.substeps;
   m_.iterations = scene.solver.iterations;
@@ -139,6 +137,8 @@ Metrics MetricsRecorder::finish(const World& world) const {
   m.selfIntersections = m.finite ? world.selfIntersections(sheet_) : 0;
   m.stateHash = world.stateHash();
   const WorldInfo endInfo = world.info();
+  m.stretchColours = endInfo.stretchColours;
+  m.bendColours = endInfo.bendColours;
   m.globalSolve = globalSolveName(endInfo.globalSolve);
   m.globalFactorizations = endInfo.globalFactorizations;
   return m;
@@ -148,6 +148,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   World world;
   if (Status s = world.setThreads(options.threads); !s.ok()) throw SceneError("--threads: " + s.message);
   const SheetId sheet = buildWorld(scene, world);
+  if (const Status s = world.bake(); !s.ok()) throw SceneError(scene.file.string() + ": " + s.message);  // set-up is not a step
   MetricsRecorder recorder(scene, world, sheet);
 
   std::vector<Vec3> positions(world.particleCount(sheet));

@@ -1,6 +1,7 @@
-// The bake: colours the constraint graph, lays the stores out in colours and bands, sets the
-// bending compliance from the pins, and builds the tethers, the global step's factors and
-// Jacobi's adjacency. Runs before a step whenever the world's structure changed.
+// The bake: colours the constraint graph and lays the stores out in colours and bands (when
+// the sheets or the method's ordering change), then sets the bending compliance from the pins
+// and builds the tethers and Jacobi's adjacency (when the pins or the method change too).
+// Runs before a step whenever the world changed so (WorldState::needsBake).
 #include <algorithm>
 #include <numeric>
 
@@ -151,7 +152,9 @@ static std::vector<GlobalSheet> globalSheets(const WorldState& w, std::vector<ui
 
 // Colours the constraint graph and permutes the stores so every colour is one range. The
 // stencils the global step solves leave the bending sweep: they are its late range, last.
-void bake(WorldState& w) {
+// The colouring ignores pins (every particle counts as written), so pinning and unpinning
+// never recolour: a colour whose constraints share no particle shares no written one.
+static void layOutConstraints(WorldState& w) {
   StencilStore& ss = w.stencils;
   // Every field of a store, but those not in use (empty).
   const auto permuteStore = [](const std::vector<uint32_t>& order, auto& store) {
@@ -162,14 +165,12 @@ void bake(WorldState& w) {
         store);
   };
   const auto permuteStencils = [&](const std::vector<uint32_t>& order) { permuteStore(order, ss); };
-  setBendingCompliance(w);
   if (const std::vector<uint32_t> order = canonicalOrder(w.edges.particles); !order.empty()) permuteStore(order, w.edges);
   if (const std::vector<uint32_t> order = canonicalOrder(ss.particles); !order.empty()) permuteStencils(order);
   std::vector<uint8_t> global;
   const std::vector<GlobalSheet> globalCovered = globalSheets(w, &global);
-  std::vector<uint8_t> written(w.particles.size());
-  for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
-  if (w.solver.method == SolverMethod::kColoredGaussSeidel || w.solver.method == SolverMethod::kPbd) {
+  const std::vector<uint8_t> written(w.particles.size(), 1);
+  if (coloured(w.solver.method)) {
     // Bands of about kBandParticles particles when there are enough of them to share out.
     const size_t n = w.particles.size();
     const int bands = w.banding ? int(std::min<size_t>(n / WorldState::kBandParticles, 1u << 16)) : 0;
@@ -209,9 +210,17 @@ void bake(WorldState& w) {
       w.bendSweep.hasLate = true;
     }
   }
-  const uint32_t swept = sweptEnd(w.bendSweep);
-  buildGlobalStep(w.globalStep, globalCovered, w.particles.size(), w.edges, swept, uint32_t(ss.size()));
+  buildGlobalStep(w.globalStep, globalCovered, w.particles.size(), w.edges, sweptEnd(w.bendSweep), uint32_t(ss.size()));
+  w.strainCap = {};  // its adjacency names the old edge order
+}
+
+void bake(WorldState& w) {
+  if (w.needsBake & kBakeLayout) layOutConstraints(w);
+  setBendingCompliance(w);
   if (w.solver.method == SolverMethod::kJacobi) {
+    const uint32_t swept = sweptEnd(w.bendSweep);
+    std::vector<uint8_t> written(w.particles.size());
+    for (size_t i = 0; i < written.size(); ++i) written[i] = !w.pinned[i];
     const size_t n = w.particles.size();
     w.stretchAdjacency = buildJacobiAdjacency<2>(std::span<const std::array<uint32_t, 2>>(w.edges.particles), n, written);
     w.bendAdjacency =
@@ -224,13 +233,12 @@ void bake(WorldState& w) {
   }
   // Tethers for sheets whose stretch the solve holds rigid; only permanent pins anchor them.
   std::vector<TetherSheet> tethered;
-  for (const SheetRecord& s : w.sheets)
+  for (SheetRecord& s : w.sheets)
     if (s.stretchRigid(w.solver.method))
-      tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount, s.triangles});
+      tethered.push_back({s.particleBegin, s.particleBegin + s.particleCount, s.triangles, &s.tetherShape});
   buildTethers(w.particles, w.pinned, tethered, w.tethers);
   w.useAvx2 = w.solver.vectorize && cpuHasAvx2();
-  w.strainCap = {};  // its adjacency names the old edge order
-  w.needsBake = false;
+  w.needsBake = 0;
 }
 
 }  // namespace crease

@@ -247,7 +247,7 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   if (desc.systems & kSystemSelfCollision)
     sheet.selfCollision = buildSelfCollisionMesh(sheet.triangles, base, sheet.particleCount);
   w.sheets.push_back(std::move(sheet));
-  w.needsBake = true;
+  w.needsBake = kBakeLayout | kBakePins;
   const uint32_t slot = w.sheetIds.add(uint32_t(w.sheets.size() - 1));
   if (id) *id = SheetId{slot, w.sheetIds.generation[slot]};
   return Status::success();
@@ -319,7 +319,7 @@ Status World::removeSheet(SheetId id) {
   }
   w.contacts.clear();
   w.selfContacts.clear();
-  w.needsBake = true;
+  w.needsBake = kBakeLayout | kBakePins;
   return Status::success();
 }
 
@@ -356,7 +356,7 @@ Status World::pin(SheetId id, std::span<const uint32_t> particles) {
       for (size_t k = 0; k < h.particles.size(); ++k)
         if (h.particles[k] == i) h.releasedInverseMass[k] = 0.0f;
   }
-  w.needsBake = true;
+  w.needsBake |= kBakePins;
   return Status::success();
 }
 
@@ -383,7 +383,7 @@ Status World::unpin(SheetId id, std::span<const uint32_t> particles) {
         }
     if (!driven) w.particles.setInverseMass(i, inverseMass);
   }
-  w.needsBake = true;
+  w.needsBake |= kBakePins;
   return Status::success();
 }
 

@@ -67,9 +67,13 @@ Status World::setSolver(const SolverSettings& s) {
     return invalid("solver global must be off with method pbd (plain PBD has no compliance for it to honour)");
   if (!(std::isfinite(s.globalStiffness) && s.globalStiffness > 0))
     return invalid("solver global_stiffness must be positive and finite");
-  if (s.method != state_->solver.method || s.vectorize != state_->solver.vectorize || s.global != state_->solver.global ||
-      s.globalStiffness != state_->solver.globalStiffness)
-    state_->needsBake = true;
+  const SolverSettings& old = state_->solver;
+  // The layout is the coloured methods' or the others' (mesh order); the global step's cover
+  // is part of it.
+  if (coloured(s.method) != coloured(old.method) || s.global != old.global || s.globalStiffness != old.globalStiffness ||
+      (s.global != GlobalSolve::kOff && s.method != old.method))
+    state_->needsBake |= kBakeLayout | kBakePins;
+  if (s.method != old.method || s.vectorize != old.vectorize) state_->needsBake |= kBakePins;
   if (s.chebyshevRho == 0) {  // its history is scratch: let it go
     state_->chebyshevPositions = {};
     state_->chebyshevLambda = {};
@@ -295,8 +299,7 @@ Status World::addHandle(const HandleDesc& desc, HandleId* id) {
     h.releasedInverseMass.push_back(w.particles.inverseMass(i));
     w.particles.setInverseMass(i, 0.0f);  // kinematic while driven
   }
-  w.handles.push_back(std::move(h));
-  w.needsBake = true;  // its particles leave the tethers
+  w.handles.push_back(std::move(h));  // (tethers skip particles a handle drives)
   const uint32_t slot = w.handleIds.add(uint32_t(w.handles.size() - 1));
   if (id) *id = HandleId{slot, w.handleIds.generation[slot]};
   return Status::success();
@@ -311,7 +314,6 @@ Status World::removeHandle(HandleId id) {
     for (size_t k = 0; k < h.particles.size(); ++k) w.particles.setInverseMass(h.particles[k], h.releasedInverseMass[k]);
   w.handles.erase(w.handles.begin() + d);
   w.handleIds.remove(id.index);
-  w.needsBake = true;  // its particles may anchor tethers again
   return Status::success();
 }
 
@@ -334,7 +336,7 @@ Status World::step(float dt) {
     return Status::error(StatusCode::kNonFinite, "the world became non-finite at t = " + std::to_string(w.health.time) +
                                                      " s; restore a snapshot to go on");
   }
-  if (w.needsBake) bake(w);
+  if (w.needsBake) crease::bake(w);
   w.profile = {};
   std::fill(w.colliderTouch.begin(), w.colliderTouch.end(), ColliderTouch{});
   auto run = [&] {
@@ -371,9 +373,13 @@ WorldHealth World::health() const { return state_->health; }
 double World::time() const { return state_->time; }
 StepProfile World::lastStepProfile() const { return state_->profile; }
 
+Status World::bake() {
+  if (state_->needsBake) crease::bake(*state_);
+  return Status::success();
+}
+
 WorldInfo World::info() const {
-  WorldState& w = *state_;
-  if (w.needsBake) bake(w);  // colour counts are part of the world's description
+  const WorldState& w = *state_;
   WorldInfo i;
   i.particles = w.particles.size();
   i.edges = w.edges.size();

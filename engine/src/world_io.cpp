@@ -39,7 +39,7 @@ struct SnapshotHeader {
 };
 
 std::vector<std::byte> serialize(WorldState& w) {
-  if (w.needsBake) bake(w);  // the constraint order a snapshot speaks of is the baked one
+  if (w.needsBake) crease::bake(w);  // the constraint order a snapshot speaks of is the baked one
   std::vector<std::byte> out(sizeof(SnapshotHeader));
   auto append = [&](const void* p, size_t n) {
     const size_t at = out.size();
@@ -102,7 +102,7 @@ Status World::copyVertices(SheetId id, std::span<float> out, size_t stride, size
 
 size_t World::snapshotSize() const {
   WorldState& w = *state_;
-  if (w.needsBake) bake(w);  // as serialize does (the size does not depend on the order)
+  if (w.needsBake) crease::bake(w);  // as serialize does (the size does not depend on the order)
   size_t n = sizeof(SnapshotHeader) + sizeof(w.time);
   const auto fixed = [&](const auto& v) { n += v.size() * sizeof(v[0]); };
   forEachDynamicArray(w, fixed, [&](const auto& v) { n += sizeof(uint64_t), fixed(v); });
@@ -130,7 +130,7 @@ Status World::restore(std::span<const std::byte> in) {
   if (header.payloadSize != in.size() - sizeof header) return invalid("snapshot is truncated or has trailing bytes");
   const std::byte* payload = in.data() + sizeof header;
   if (fnv(payload, header.payloadSize) != header.payloadHash) return invalid("snapshot is corrupted (checksum)");
-  if (w.needsBake) bake(w);
+  if (w.needsBake) crease::bake(w);
   if (header.structure != structureHash(w))
     return invalid("snapshot is of a different world (sheets, constraints, pins, boxes, colliders or handles differ)");
 
@@ -256,7 +256,7 @@ static void drawCollider(const DebugDraw& draw, const ColliderGeometry& g, const
 
 void World::debugDraw(const DebugDraw& draw) const {
   WorldState& w = *state_;
-  if (w.needsBake) bake(w);  // constraint colours are the bake's
+  if (w.needsBake) crease::bake(w);  // constraint colours are the bake's
   const std::vector<Vec3f>& x = w.particles.position;
   if (draw.line && (draw.flags & kDrawConstraintColours))
     for (size_t r = 0; r + 1 < w.stretchSweep.start.size(); ++r)

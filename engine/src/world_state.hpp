@@ -23,6 +23,7 @@
 #include "systems/kinematics_system.hpp"
 #include "systems/plasticity_system.hpp"
 #include "systems/self_collision_system.hpp"
+#include "systems/tether_system.hpp"
 
 namespace crease {
 
@@ -38,6 +39,7 @@ struct SheetRecord {
   std::vector<float> massScale;  // per slot, empty when every factor is 1
   uint32_t systems = 0;
   float meanEdgeLength = 0;  // m, of the rest mesh
+  TetherShape tetherShape;   // the bake's cache
   // Whether the solve holds its stretch rigid: an inextensible sheet, or any sheet under plain
   // PBD, which solves every edge rigid whatever its compliance. Such a sheet has tethers and its
   // stencils project Bergou's full vector; the others bend along their normals only, their
@@ -130,13 +132,21 @@ struct StrainCapScratch {
   bool built() const { return !edgeStart.empty(); }
 };
 
+enum BakeFlags : uint8_t {
+  kBakeLayout = 1,  // colouring and the stores' order (with the global step's cover)
+  kBakePins = 2,    // bending compliance by the clamps, tethers, Jacobi's adjacency
+};
+
+// Whether a method sweeps colour by colour (and so uses the coloured layout).
+inline bool coloured(SolverMethod m) { return m == SolverMethod::kColoredGaussSeidel || m == SolverMethod::kPbd; }
+
 class WorldState {
  public:
   ParticleStore particles;
   EdgeStore edges;
   StencilStore stencils;
   TetherStore tethers;          // long-range attachments, rebuilt by the bake
-  std::vector<uint8_t> pinned;  // 1 = never written by the solver (takes no colour slot)
+  std::vector<uint8_t> pinned;  // 1 = never written by the solver
 
   std::vector<SheetRecord> sheets;
   std::vector<BoxRecord> boxRecords;
@@ -160,9 +170,10 @@ class WorldState {
   StepProfile profile;  // of the last step
   WorldHealth health;
 
-  // Set by anything that changes topology or pins, and by a change of method or vectorize;
-  // the next step recolours.
-  bool needsBake = true;
+  // What the next step (or World::bake) rebuilds first (bake.cpp): the layout when sheets
+  // come or go or the method orders its constraints otherwise; the pins' part when pins, the
+  // method or vectorize change. Handles change neither.
+  uint8_t needsBake = kBakeLayout | kBakePins;
   bool useAvx2 = false;  // set by the bake: solver.vectorize and the CPU has AVX2
   SweepRanges stretchSweep, bendSweep;
   GlobalStep globalStep;  // set by the bake when solver.global is on and some sheet is covered
@@ -203,8 +214,8 @@ class WorldState {
   bool strainCapActiveSet = true;
 };
 
-// Colours the constraint graph, permutes the stores so every colour is one range, and
-// rebuilds the tethers; step() runs it when needsBake is set. Deterministic.
+// Rebuilds what needsBake names (the layout, then the pins' part); step() runs it when it is
+// set. Deterministic.
 void bake(WorldState& w);
 
 // The sheet an id names, or null.

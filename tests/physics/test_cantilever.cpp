@@ -76,13 +76,13 @@ TEST_CASE("cantilever: Chebyshev acceleration converges to XPBD's sag, and soone
 // [long]: a converged run (8 s here, 113 s under ASan), left out of .ci/run's sanitized pass.
 TEST_CASE("cantilever: converged, alpha 3 hangs within 2% of the elastica, closer as the mesh is refined",
           "[physics][solver][long]") {
-  // 24 rows: 96 substeps x 100 iterations is where float32 still lets Gauss-Seidel converge
-  // this mesh (64 x 100 is 2.0% off, 128 x 100 0.5%); 12 rows converge at 32 x 100.
+  // 24 rows: 128 substeps x 100 iterations converge this mesh in float32 (0.5% off; 96 x 100
+  // is 1.9% to 2.1% off, depending on the colouring's order); 12 rows converge at 32 x 100.
   Settings s;
   s.alpha = 3, s.iterations = 100;
   s.rows = 12, s.substeps = 32;
   const double coarse = settledDrop(s);
-  s.rows = 24, s.substeps = 96;
+  s.rows = 24, s.substeps = 128;
   const double fine = settledDrop(s);
   const double reference = elastica(3);
   INFO("tip drop " << coarse << " m at 12 rows, " << fine << " m at 24, elastica " << reference << " m");

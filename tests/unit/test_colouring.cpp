@@ -57,7 +57,8 @@ TEST_CASE("colouring: every grid pattern is coloured validly", "[unit][colouring
 
 TEST_CASE("colouring: the world's sweeps are contiguous colour ranges with no shared particle", "[unit][colouring]") {
   const auto w = gridWorld(GridPattern::kRegular, 21);
-  const WorldInfo info = w->info();  // bakes
+  REQUIRE(w->bake().ok());
+  const WorldInfo info = w->info();
   const WorldState& s = w->state();
   CHECK(info.stretchColours >= 6);  // lower bound: six edges meet at an interior particle
   for (size_t r = 0; r + 1 < s.stretchSweep.start.size(); ++r) {
@@ -100,7 +101,8 @@ void checkLayout(const std::vector<std::array<uint32_t, N>>& constraints, const 
 TEST_CASE("colouring: large sheets are laid out in bands whose halves share no particle", "[unit][colouring]") {
   for (GridPattern pattern : {GridPattern::kRegular, GridPattern::kAlternating, GridPattern::kEquilateral}) {
     const auto w = gridWorld(pattern, 160);
-    const WorldInfo info = w->info();  // bakes
+    REQUIRE(w->bake().ok());
+    const WorldInfo info = w->info();
     const WorldState& s = w->state();
     INFO("pattern " << int(pattern));
     CHECK(s.stretchSweep.bands == 6);  // 25,600 particles in bands of about 4,096
@@ -130,7 +132,7 @@ TEST_CASE("colouring: a constraint that finds no free colour goes to the overflo
 
 TEST_CASE("colouring: a rebake gives the same layout (the world's snapshots stay its own)", "[unit][colouring]") {
   const auto w = gridWorld(GridPattern::kAlternating, 160);  // banded
-  w->info();                                                 // bakes
+  REQUIRE(w->bake().ok());
   const WorldState& s = w->state();
   const auto edges = s.edges.particles;
   const auto stencils = s.stencils.particles;
@@ -138,7 +140,7 @@ TEST_CASE("colouring: a rebake gives the same layout (the world's snapshots stay
   REQUIRE(w->snapshot(saved).ok());
   SheetId id{0, 0};
   REQUIRE(w->unpin(id, {}).ok());  // nothing to unpin, but it asks for a rebake
-  w->info();
+  REQUIRE(w->bake().ok());
   CHECK(s.edges.particles == edges);
   CHECK(s.stencils.particles == stencils);
   CHECK(w->restore(saved).ok());
@@ -148,6 +150,7 @@ TEST_CASE("colouring: edges under a tenth of their sheet's mean are solved last,
           "[unit][colouring][stress]") {
   // Grids have no such edges: their layout and bits are as before.
   const auto grid = gridWorld(GridPattern::kRegular, 21);
+  REQUIRE(grid->bake().ok());
   CHECK(grid->info().stretchLate == 0);
   CHECK_FALSE(grid->state().stretchSweep.hasLate);
 
@@ -160,6 +163,7 @@ TEST_CASE("colouring: edges under a tenth of their sheet's mean are solved last,
     buildWorld(scene, world);
     SheetId other;
     if (banded) REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(0.2f, 160)), &other).ok());
+    REQUIRE(world.bake().ok());
     const WorldInfo info = world.info();
     const WorldState& s = world.state();
     const SweepRanges& r = s.stretchSweep;
@@ -185,4 +189,49 @@ TEST_CASE("colouring: edges under a tenth of their sheet's mean are solved last,
   // at 47% (docs/solver.md, "Sliver late set").
   World run;
   CHECK(run.measure(test::runToEnd(scene, run)).maxEdgeStrain < 0.05);
+}
+
+TEST_CASE("colouring: pins, handles and a switch to plain PBD keep the layout, and info() bakes nothing",
+          "[unit][colouring]") {
+  // A game pins, grabs and lets go at any time: none of it may recolour or reorder the stores
+  // (the hitch benchmark, BM_Hitch, times the step after each).
+  auto w = gridWorld(GridPattern::kRegular, 21);
+  CHECK(w->info().stretchColours == 0);  // not baked yet, and a query does not bake
+  CHECK(w->state().needsBake != 0);
+  REQUIRE(w->bake().ok());
+  CHECK(w->info().stretchColours >= 6);
+  const WorldState& s = w->state();
+  const auto edges = s.edges.particles;
+  const auto stencils = s.stencils.particles;
+  const auto ranges = s.stretchSweep.start;
+  const auto same = [&] {
+    REQUIRE(w->step(1.0f / 60).ok());
+    CHECK(s.edges.particles == edges);
+    CHECK(s.stencils.particles == stencils);
+    CHECK(s.stretchSweep.start == ranges);
+  };
+  const uint32_t middle[] = {220};
+  REQUIRE(w->pin(SheetId{0, 0}, middle).ok());
+  CHECK(s.needsBake == kBakePins);
+  same();
+  REQUIRE(w->unpin(SheetId{0, 0}, middle).ok());
+  same();
+  HandleDesc h;
+  h.sheet = SheetId{0, 0};
+  h.particles = {100};
+  HandleId handle;
+  REQUIRE(w->addHandle(h, &handle).ok());
+  CHECK(s.needsBake == 0);
+  same();
+  REQUIRE(w->removeHandle(handle).ok());
+  CHECK(s.needsBake == 0);
+  SolverSettings pbd;
+  pbd.method = SolverMethod::kPbd;
+  REQUIRE(w->setSolver(pbd).ok());
+  CHECK(s.needsBake == kBakePins);
+  same();
+  SolverSettings serial;  // mesh order: a layout of its own
+  serial.method = SolverMethod::kSerialGaussSeidel;
+  REQUIRE(w->setSolver(serial).ok());
+  CHECK((s.needsBake & kBakeLayout) != 0);
 }

@@ -109,6 +109,9 @@ TEST_CASE("world: a badly ordered mesh is renumbered for locality and the API ke
   converged.substeps = 4;
   REQUIRE(a.setSolver(converged).ok());
   REQUIRE(b.setSolver(converged).ok());
+  REQUIRE(a.bake().ok());
+  REQUIRE(b.bake().ok());
+  REQUIRE(a.info().stretchColours > 0);
   CHECK(b.info().stretchColours <= a.info().stretchColours);
   CHECK(b.info().bendColours <= a.info().bendColours + 1);
   for (int k = 0; k < 20; ++k) {

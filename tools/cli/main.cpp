@@ -80,6 +80,7 @@ int main(int argc, char** argv) {
     if (info->parsed()) {
       crease::World world;
       crease::buildWorld(scene, world);
+      if (const crease::Status s = world.bake(); !s.ok()) throw crease::SceneError(sceneFile + ": " + s.message);
       const crease::WorldInfo i = world.info();
       std::cout << "scene      " << scene.name << "\n"
                 << "particles  " << i.particles << "\n"

@@ -34,6 +34,7 @@ int main() {
   if (crease::Status s = world.addSheet(sheet, &paper); !s.ok()) return std::fprintf(stderr, "%s\n", s.message.c_str()), 1;
   if (crease::Status s = world.addBox(box, &table); !s.ok()) return std::fprintf(stderr, "%s\n", s.message.c_str()), 1;
   if (crease::Status s = world.setSolver(solver); !s.ok()) return std::fprintf(stderr, "%s\n", s.message.c_str()), 1;
+  if (crease::Status s = world.bake(); !s.ok()) return std::fprintf(stderr, "%s\n", s.message.c_str()), 1;  // at load time
 
   // The host's vertex buffer: position (3 floats), normal (3 floats), uv (2 floats).
   const size_t stride = 8;

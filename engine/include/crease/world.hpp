@@ -134,6 +134,8 @@ struct HandleDesc {
   float release = std::numeric_limits<float>::infinity();  // s: stops driving then
 };
 
+// What the world holds, and the layout of its last bake (World::bake, or the first step after
+// a change): colours and sets are 0 before the first.
 struct WorldInfo {
   size_t particles = 0, edges = 0, stencils = 0;
   int stretchColours = 0, bendColours = 0;  // 0 with serial Gauss-Seidel and Jacobi
@@ -222,8 +224,9 @@ struct WorldDesc {
 
 class WorldState;
 
-// A World is used from one thread at a time (its own parallelism is inside step()); queries
-// marked const may still finish a pending bake, so they are not safe to call concurrently.
+// A World is used from one thread at a time (its own parallelism is inside step()); snapshot,
+// snapshotSize and debugDraw may still finish a pending bake, so they are not safe to call
+// concurrently.
 
 class World {
  public:
@@ -261,6 +264,9 @@ class World {
   Status removeHandle(HandleId handle);         // its particles get their mass back
   Status setHandleTarget(HandleId handle, Vec3 offset, float seconds);
 
+  // Does now the set-up the next step would do first after a new sheet, a pin or a new method
+  // (colouring, tethers), so a host pays for it at load time rather than in a frame.
+  Status bake();
   // Advances by dt seconds (substeps of dt / substeps). Returns kNonFinite (naming the
   // particle) if the state stopped being finite, and refuses to step again (see WorldHealth).
   Status step(float dt);
