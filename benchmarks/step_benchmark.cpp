@@ -36,6 +36,11 @@ SheetDesc flatSheet(int n) {
   return s;
 }
 
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
 void BM_Step(benchmark::State& state) {
   const int n = int(state.range(0));
   const int threads = int(state.range(1));
@@ -100,10 +105,6 @@ void BM_ThreadSpeedup(benchmark::State& state) {
     }
     first = 1 - first;
   }
-  const auto median = [](std::vector<double>& v) {
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    return v[v.size() / 2];
-  };
   const double one = median(ms[0]), two = median(ms[1]);
   state.counters["ms_1_thread"] = one;
   state.counters["ms_2_threads"] = two;
@@ -161,15 +162,41 @@ void BM_Hitch(benchmark::State& state) {
     }
     world.step(1.0f / 60.0f);
   }
-  const auto median = [](std::vector<double>& v) {
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    return v[v.size() / 2];
-  };
   const double a = median(steady), b = median(after);
   state.SetLabel(kChangeNames[change]);
   state.counters["ms_steady"] = a;
   state.counters["ms_after"] = b;
   state.counters["ratio"] = b / a;
+}
+
+// A sheet asleep against the same sheet awake, in one process: n x n (1 cm cells) lying on a
+// box at the default solver, one world with SheetDesc::sleep and one without, stepped in
+// turns. Reports the medians and their ratio (issue 33: under a tenth).
+void BM_Sleep(benchmark::State& state) {
+  const int n = int(state.range(0));
+  World worlds[2];  // asleep, awake
+  SheetId ids[2];
+  for (int k = 0; k < 2; ++k) {
+    SheetDesc s = flatSheet(n);
+    for (Vec3& p : s.positions) p.y = 5e-5f;  // its half-thickness above the box
+    s.systems |= kSystemBoxCollision;
+    s.sleep = k == 0;
+    worlds[k].addSheet(s, &ids[k]);
+    worlds[k].addBox({{-1, -0.1f, -1}, {float(n), 0, float(n)}, 0.5f, {}}, nullptr);
+    for (int step = 0; step < 90; ++step) worlds[k].step(1.0f / 60.0f);
+  }
+  if (!worlds[0].measure(ids[0]).asleep) return state.SkipWithError("the sheet did not fall asleep");
+  std::vector<double> ms[2];
+  for (auto _ : state)
+    for (int k = 0; k < 2; ++k) {
+      const auto start = std::chrono::steady_clock::now();
+      worlds[k].step(1.0f / 60.0f);
+      ms[k].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    }
+  const double asleep = median(ms[0]), awake = median(ms[1]);
+  state.counters["ms_asleep"] = asleep;
+  state.counters["ms_awake"] = awake;
+  state.counters["ratio"] = asleep / awake;
 }
 
 void sweep(benchmark::internal::Benchmark* b) {
@@ -192,5 +219,7 @@ BENCHMARK(BM_Hitch)
     ->ArgsProduct({{128, 256}, {kPin, kUnpin, kAddHandle, kRemoveHandle, kToPbd, kToSerial}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+BENCHMARK(BM_Sleep)->ArgName("n")->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();

@@ -338,7 +338,11 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
 
   if (!root.has("sheet")) root.fail("needs a sheet");
   const Field sheet = root["sheet"];
-  sheet.object({"grid", "mesh", "material", "systems"});
+  sheet.object({"grid", "mesh", "material", "systems", "sleep"});
+  if (sheet.has("sleep")) {
+    if (!sheet["sleep"].value.is_boolean()) sheet["sleep"].fail("must be true or false");
+    scene.sheet.sleep = sheet["sleep"].value.get<bool>();
+  }
   if (sheet.has("grid") == sheet.has("mesh")) sheet.fail("needs exactly one of grid and mesh");
   std::vector<uint32_t> rowStart;
   if (sheet.has("grid")) {

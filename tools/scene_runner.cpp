@@ -109,6 +109,7 @@ StepRecord MetricsRecorder::record(const World& world, double ms, const Status& 
   m_.maxKineticEnergy = std::max(m_.maxKineticEnergy, now.kineticEnergy);
   m_.peakEdgeStrain = std::max(m_.peakEdgeStrain, now.maxEdgeStrain);
   m_.maxPenetration = std::max(m_.maxPenetration, now.penetration);
+  m_.asleepSteps += now.asleep;
   return r;
 }
 
@@ -119,6 +120,7 @@ Metrics MetricsRecorder::finish(const World& world) const {
   m.selfCollisionMsPerStep = median(selfMs_);
   const SheetMeasures end = world.measure(sheet_);
   m.finite = m.finite && end.finite;
+  m.sleepingSheets = end.asleep;
   m.maxEdgeStrain = end.maxEdgeStrain;
   m.angularMomentum = end.angularMomentum;
   m.rmsEdgeStrain = end.rmsEdgeStrain;
@@ -260,6 +262,8 @@ std::string metricsToJson(const Metrics& m) {
   j["max_fold_angle_deg"] = m.maxFoldAngleDeg ? number(*m.maxFoldAngleDeg) : nullptr;
   j["self_intersections"] = m.selfIntersections;
   j["max_self_intersections"] = m.maxSelfIntersections;
+  j["sleeping_sheets"] = m.sleepingSheets;
+  j["asleep_steps"] = m.asleepSteps;
   j["max_drop_m"] = number(m.maxDrop);
   j["max_plastic_curvature"] = number(m.maxPlasticCurvature);
   j["max_damage"] = number(m.maxDamage);

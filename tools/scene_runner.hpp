@@ -38,6 +38,8 @@ struct Metrics {
   double maxEdgeStrain = 0, rmsEdgeStrain = 0, bendingEnergy = 0, kineticEnergy = 0, maxSpeed = 0, maxDrop = 0;
   std::optional<double> foldAngleDeg, maxFoldAngleDeg;
   int64_t selfIntersections = 0, maxSelfIntersections = 0;
+  int64_t sleepingSheets = 0;  // at the end (SheetDesc::sleep)
+  int64_t asleepSteps = 0;     // steps after which the sheet slept
   // Over the run (measured after every step, outside the timed region): the stress suite's
   // checks. The gain is of kinetic plus gravitational energy over its value before the first
   // step: elastic energy is left out, because an unconverged solve leaves stiff hinges bent

@@ -246,7 +246,9 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   w.anyDamage |= bool(desc.systems & kSystemDamage);
   if (desc.systems & kSystemSelfCollision)
     sheet.selfCollision = buildSelfCollisionMesh(sheet.triangles, base, sheet.particleCount);
+  sheet.sleeps = desc.sleep;
   w.sheets.push_back(std::move(sheet));
+  w.sleep.emplace_back();
   w.needsBake = kBakeLayout | kBakePins;
   const uint32_t slot = w.sheetIds.add(uint32_t(w.sheets.size() - 1));
   if (id) *id = SheetId{slot, w.sheetIds.generation[slot]};
@@ -304,6 +306,7 @@ Status World::removeSheet(SheetId id) {
   for (uint32_t& s : ss.sheet) s -= s > d ? 1 : 0;
 
   w.sheets.erase(w.sheets.begin() + d);
+  w.sleep.erase(w.sleep.begin() + d);
   w.plasticMaterials.erase(w.plasticMaterials.begin() + d);
   w.sheetIds.remove(id.index);
   w.anyPlasticity = w.anyDamage = false;
@@ -357,6 +360,7 @@ Status World::pin(SheetId id, std::span<const uint32_t> particles) {
         if (h.particles[k] == i) h.releasedInverseMass[k] = 0.0f;
   }
   w.needsBake |= kBakePins;
+  wakeSheet(w, w.sheetIds.find(id.index, id.generation));
   return Status::success();
 }
 
@@ -384,6 +388,7 @@ Status World::unpin(SheetId id, std::span<const uint32_t> particles) {
     if (!driven) w.particles.setInverseMass(i, inverseMass);
   }
   w.needsBake |= kBakePins;
+  wakeSheet(w, w.sheetIds.find(id.index, id.generation));
   return Status::success();
 }
 

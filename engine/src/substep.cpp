@@ -141,7 +141,11 @@ static void moveKinematics(WorldState& w, double tEnd) {
     w.colliders[c].displacement = translation - w.colliders[c].translation;
     w.colliders[c].translation = translation;
   }
+  if (w.handles.empty() && w.boxes.empty() && w.colliders.empty()) return;
+  std::vector<uint8_t> driving;
+  for (const HandleState& h : w.handles) driving.push_back(h.driving);
   if (!w.handles.empty()) driveHandles(w.particles, w.handles, tEnd);
+  wakeNearMotion(w, driving);
 }
 
 // 3. Collide: box and collider contacts of the predicted positions (swept, relative to each
@@ -149,8 +153,9 @@ static void moveKinematics(WorldState& w, double tEnd) {
 static void collideWithBodies(WorldState& w) {
   w.contacts.clear();
   if (!w.boxes.empty() || !w.colliders.empty())
-    for (const SheetRecord& s : w.sheets) {
-      if (!(s.systems & kSystemBoxCollision)) continue;
+    for (size_t k = 0; k < w.sheets.size(); ++k) {
+      const SheetRecord& s = w.sheets[k];
+      if (!(s.systems & kSystemBoxCollision) || w.sleep[k].asleep) continue;
       const size_t begin = s.particleBegin, end = s.particleBegin + s.particleCount;
       const float margin = s.material.collisionThickness, radius = 0.5f * s.material.thickness;
       findBoxContacts(w.particles, begin, end, w.boxes, margin, radius, s.material.friction, w.contacts);
@@ -178,8 +183,8 @@ static void addColliderImpulses(WorldState& w, float h) {
 
 static void collideWithSelf(WorldState& w, float h) {
   w.selfContacts.clear();
-  for (const SheetRecord& s : w.sheets)
-    if (s.systems & kSystemSelfCollision) {
+  for (size_t k = 0; k < w.sheets.size(); ++k)
+    if (const SheetRecord& s = w.sheets[k]; (s.systems & kSystemSelfCollision) && !w.sleep[k].asleep) {
       findSelfContacts(w.particles, s.selfCollision, s.material.collisionThickness, s.material.friction, h,
                        s.systems & kSystemSelfCollisionEdges, w.selfContacts);
       ++w.profile.selfCollisionPasses;
@@ -278,8 +283,14 @@ void substep(WorldState& w, float h) {
 
   moveKinematics(w, tEnd);
   prof.kinematicsMs += lap(clock);
+  if (allAsleep(w)) {  // nothing to solve: the bodies have moved, and no sheet is near them
+    w.time = tEnd;
+    return;
+  }
+  const bool sleepers = std::any_of(w.sleep.begin(), w.sleep.end(), [](const SheetSleep& s) { return s.asleep; });
 
   forRange(w, ps.size(), [&](size_t b, size_t e) { predictParticles(ps, b, e, w.gravity, h); });
+  if (sleepers) holdSleepers(w);
   prof.predictMs += lap(clock);
 
   collideWithBodies(w);
@@ -294,6 +305,7 @@ void substep(WorldState& w, float h) {
   // (each of which ends with it).
   const bool capped = w.solver.strainCap > 0 && w.edges.size() <= WorldState::kStrainCapEdges && capStrain(w);
   if (!capped) lastBoxPass(w);
+  if (sleepers) holdSleepers(w);
   prof.solveMs += lap(clock);
 
   forRange(w, ps.size(), [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });

@@ -49,6 +49,7 @@ Status World::create(const WorldDesc& desc, std::unique_ptr<World>* out) {
 Status World::setGravity(Vec3 g) {
   if (!finite(g)) return invalid("gravity must be finite (m/s^2)");
   state_->gravity = toF(g);
+  wakeAll(*state_);
   return Status::success();
 }
 
@@ -79,6 +80,7 @@ Status World::setSolver(const SolverSettings& s) {
     state_->chebyshevLambda = {};
   }
   state_->solver = s;
+  wakeAll(*state_);
   return Status::success();
 }
 
@@ -138,6 +140,7 @@ Status World::addBox(const BoxDesc& desc, BoxId* id) {
   const Vec3f offset = evaluateKeys(rec.keys, w.time);
   w.boxes.push_back({rec.restMin + offset, rec.restMax + offset, Vec3f::Zero(), desc.friction});
   w.boxRecords.push_back(std::move(rec));
+  wakeAll(w);  // it may have appeared on a sleeping sheet
   const uint32_t slot = w.boxIds.add(uint32_t(w.boxes.size() - 1));
   if (id) *id = BoxId{slot, w.boxIds.generation[slot]};
   return Status::success();
@@ -151,6 +154,7 @@ Status World::removeBox(BoxId id) {
   w.boxRecords.erase(w.boxRecords.begin() + d);
   w.boxIds.remove(id.index);
   w.contacts.clear();
+  wakeAll(w);  // a sheet it held up falls
   return Status::success();
 }
 
@@ -236,6 +240,7 @@ Status World::addCollider(const ColliderDesc& desc, ColliderId* id) {
   w.colliders.push_back({evaluateKeys(rec.keys, w.time), Vec3f::Zero(), desc.friction});
   w.colliderRecords.push_back(std::move(rec));
   w.colliderTouch.emplace_back();
+  wakeAll(w);
   const uint32_t slot = w.colliderIds.add(uint32_t(w.colliders.size() - 1));
   if (id) *id = ColliderId{slot, w.colliderIds.generation[slot]};
   return Status::success();
@@ -250,6 +255,7 @@ Status World::removeCollider(ColliderId id) {
   w.colliderTouch.erase(w.colliderTouch.begin() + d);
   w.colliderIds.remove(id.index);
   w.contacts.clear();
+  wakeAll(w);
   return Status::success();
 }
 
@@ -299,6 +305,7 @@ Status World::addHandle(const HandleDesc& desc, HandleId* id) {
     h.releasedInverseMass.push_back(w.particles.inverseMass(i));
     w.particles.setInverseMass(i, 0.0f);  // kinematic while driven
   }
+  wakeSheet(w, w.sheetIds.find(desc.sheet.index, desc.sheet.generation));
   w.handles.push_back(std::move(h));  // (tethers skip particles a handle drives)
   const uint32_t slot = w.handleIds.add(uint32_t(w.handles.size() - 1));
   if (id) *id = HandleId{slot, w.handleIds.generation[slot]};
@@ -310,6 +317,7 @@ Status World::removeHandle(HandleId id) {
   const uint32_t d = w.handleIds.find(id.index, id.generation);
   if (d == IdSlots::kFree) return staleId("handle");
   const HandleState& h = w.handles[d];
+  wakeSheet(w, sheetOfParticle(w, h.particles[0]));
   if (h.driving)
     for (size_t k = 0; k < h.particles.size(); ++k) w.particles.setInverseMass(h.particles[k], h.releasedInverseMass[k]);
   w.handles.erase(w.handles.begin() + d);
@@ -325,6 +333,7 @@ Status World::setHandleTarget(HandleId id, Vec3 offset, float seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return invalid("handle target seconds must be >= 0 and finite");
   HandleState& h = w.handles[d];
   if (!h.driving) return invalid("the handle has been released");
+  wakeSheet(w, sheetOfParticle(w, h.particles[0]));
   h.keys = keysTo(w.time, evaluateKeys(h.keys, w.time), toF(offset), seconds);
   return Status::success();
 }
@@ -342,6 +351,7 @@ Status World::step(float dt) {
   auto run = [&] {
     w.profile.substeps = w.solver.substeps;
     for (int s = 0; s < w.solver.substeps; ++s) substep(w, dt / float(w.solver.substeps));
+    updateSleep(w, dt);
   };
   if (w.arena)
     w.arena->execute(run);
@@ -372,6 +382,14 @@ WorldHealth World::health() const { return state_->health; }
 
 double World::time() const { return state_->time; }
 StepProfile World::lastStepProfile() const { return state_->profile; }
+
+Status World::wake(SheetId id) {
+  WorldState& w = *state_;
+  const uint32_t d = w.sheetIds.find(id.index, id.generation);
+  if (d == IdSlots::kFree) return staleId("sheet");
+  wakeSheet(w, d);
+  return Status::success();
+}
 
 Status World::bake() {
   if (state_->needsBake) crease::bake(*state_);

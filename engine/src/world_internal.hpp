@@ -89,6 +89,19 @@ void forRange(const WorldState& w, size_t n, F&& body) {
   parallelBlocks(w, 0, n, WorldState::kBlockSize, body);
 }
 
+// Sleeping (sleep.cpp). Wakes sheet k, or every sheet.
+void wakeSheet(WorldState& w, uint32_t k);
+void wakeAll(WorldState& w);
+// Whether there are sheets and all of them sleep: a substep then only moves the bodies.
+bool allAsleep(const WorldState& w);
+// After the kinematics stage: wakes the sleeping sheets a moving box or collider reaches, and
+// those whose particles a handle moved or let go (driving: each handle's flag before it).
+void wakeNearMotion(WorldState& w, const std::vector<uint8_t>& driving);
+// Holds the sleeping sheets exactly still: their predicted positions back to their positions.
+void holdSleepers(WorldState& w);
+// After a step of dt: a sheet that has been still for long enough falls asleep.
+void updateSleep(WorldState& w, float dt);
+
 // One substep of DESIGN 1.1 (substep.cpp).
 void substep(WorldState& w, float h);
 // The strain cap's passes after a substep's iterations; returns whether any ran, each ending

@@ -34,7 +34,7 @@ uint64_t structureHash(const WorldState& w) {
 
 struct SnapshotHeader {
   char magic[4] = {'C', 'R', 'S', 'N'};
-  uint32_t version = 4;  // 4: the colliders' state and keys follow the boxes' ones
+  uint32_t version = 4;  // 4: the sheets' sleep, colliders, handles' anchors
   uint64_t payloadSize = 0, structure = 0, payloadHash = 0;
 };
 
@@ -139,12 +139,13 @@ Status World::restore(std::span<const std::byte> in) {
     double time;
     ParticleStore particles;
     StencilStore stencils;
+    std::vector<SheetSleep> sleep;
     std::vector<BoxState> boxes;
     std::vector<BoxRecord> boxRecords;
     std::vector<ColliderState> colliders;
     std::vector<ColliderRecord> colliderRecords;
     std::vector<HandleState> handles;
-  } c{w.time, w.particles, {}, w.boxes, w.boxRecords, w.colliders, w.colliderRecords, w.handles};
+  } c{w.time, w.particles, {}, w.sleep, w.boxes, w.boxRecords, w.colliders, w.colliderRecords, w.handles};
   StencilStore::forEachField(
       [](Field kind, auto& copy, const auto& field) {
         if (kind == Field::kState) copy = field;
@@ -195,6 +196,7 @@ Status World::restore(std::span<const std::byte> in) {
         if (kind == Field::kState) field.swap(copy);
       },
       w.stencils, c.stencils);
+  w.sleep = std::move(c.sleep);
   w.boxes = std::move(c.boxes);
   w.boxRecords = std::move(c.boxRecords);
   w.colliders = std::move(c.colliders);

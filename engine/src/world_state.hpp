@@ -40,6 +40,7 @@ struct SheetRecord {
   uint32_t systems = 0;
   float meanEdgeLength = 0;  // m, of the rest mesh
   TetherShape tetherShape;   // the bake's cache
+  bool sleeps = true;        // SheetDesc::sleep
   // Whether the solve holds its stretch rigid: an inextensible sheet, or any sheet under plain
   // PBD, which solves every edge rigid whatever its compliance. Such a sheet has tethers and its
   // stencils project Bergou's full vector; the others bend along their normals only, their
@@ -48,6 +49,13 @@ struct SheetRecord {
     return (systems & kSystemStretch) && (material.stretchCompliance == 0 || method == SolverMethod::kPbd);
   }
   bool bendsAlongNormal(SolverMethod method) const { return (systems & kSystemStretch) && !stretchRigid(method); }
+};
+
+// A sheet's sleep (SheetDesc::sleep, sleep.cpp), index-aligned with the sheets.
+struct SheetSleep {
+  float stillFor = 0;   // s that every particle has moved slower than WorldState::kSleepSpeed
+  uint32_t asleep = 0;  // 1 while asleep
+  Vec3f lo = Vec3f::Zero(), hi = Vec3f::Zero();  // its bounds while asleep, grown by its reach
 };
 
 struct BoxRecord {
@@ -149,6 +157,7 @@ class WorldState {
   std::vector<uint8_t> pinned;  // 1 = never written by the solver
 
   std::vector<SheetRecord> sheets;
+  std::vector<SheetSleep> sleep;  // index-aligned with sheets
   std::vector<BoxRecord> boxRecords;
   std::vector<BoxState> boxes;      // current box state, index-aligned with boxRecords
   std::vector<ColliderRecord> colliderRecords;
@@ -188,6 +197,10 @@ class WorldState {
   tbb::task_arena* arena = nullptr;           // ownArena, the host's, or none
   ParallelFor hostFor;                        // the host's job system, when set
 
+  // A sheet falls asleep once all its particles have moved slower than kSleepSpeed for
+  // kSleepSeconds (sleep.cpp).
+  static constexpr float kSleepSpeed = 1e-3f;   // m/s
+  static constexpr float kSleepSeconds = 1.0f;  // s
   // Sweeps below this many constraints run inline on the calling thread.
   static constexpr size_t kParallelThreshold = 8192;
   static constexpr size_t kBlockSize = 512;
@@ -234,6 +247,7 @@ void forEachDynamicArray(W& w, Fixed&& f, Sized&& g) {
   };
   ParticleStore::forEachField(state, w.particles);
   StencilStore::forEachField(state, w.stencils);
+  f(w.sleep);
   f(w.boxes);
   for (auto& r : w.boxRecords) g(r.keys);
   f(w.colliders);

@@ -256,7 +256,7 @@ void drawPanel(Viewer& v) {
     if (ImGui::CollapsingHeader("last step", ImGuiTreeNodeFlags_DefaultOpen)) {
       const StepRecord& r = s.lastStep();
       const StepProfile& p = r.profile;
-      ImGui::Text("step %.3f ms, %d substeps", s.lastStepMs(), p.substeps);
+      ImGui::Text("step %.3f ms, %d substeps%s", s.lastStepMs(), p.substeps, r.measures.asleep ? ", asleep" : "");
       ImGui::Text("kinematics %.3f  predict %.3f", p.kinematicsMs, p.predictMs);
       ImGui::Text("boxes %.3f  self-collision %.3f", p.boxCollisionMs, p.selfCollisionMs);
       ImGui::Text("solve %.3f  update %.3f  plasticity %.3f", p.solveMs, p.updateMs, p.plasticityMs);

@@ -87,6 +87,10 @@ struct SheetDesc {
   // Empty, or one factor per particle (finite, > 0): its lumped mass (density times a third
   // of its triangles' area) times the factor.
   std::vector<float> massScale;
+  // Sleeping: once every particle has moved slower than 1 mm/s for 1 s, the sheet stops
+  // exactly where it is and its steps cost a check, until a box, collider or handle near it
+  // moves, the host changes it (pins, handles, targets, solver, gravity) or World::wake.
+  bool sleep = true;
 };
 
 struct Keyframe {
@@ -172,6 +176,7 @@ struct SheetMeasures {
   double maxDamage = 0;            // max delta
   int64_t plasticStencils = 0;     // stencils that have yielded
   bool finite = true;
+  bool asleep = false;         // SheetDesc::sleep
 };
 
 // Where the last step() spent its time (ms, summed over substeps) and how often each
@@ -248,6 +253,7 @@ class World {
 
   Status addSheet(const SheetDesc& desc, SheetId* id);
   Status removeSheet(SheetId sheet);            // its handles go with it
+  Status wake(SheetId sheet);                   // a sleeping sheet moves again (SheetDesc::sleep)
   Status pin(SheetId sheet, std::span<const uint32_t> particles);
   Status unpin(SheetId sheet, std::span<const uint32_t> particles);  // back to their own mass
   Status addBox(const BoxDesc& desc, BoxId* id);
