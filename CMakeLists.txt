@@ -74,17 +74,29 @@ target_compile_features(crease_engine PUBLIC cxx_std_20)
 target_include_directories(crease_engine
   PUBLIC  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/engine/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${PROJECT_SOURCE_DIR})
-# Eigen is header-only and stays inside: no public header uses it, so hosts need not have it.
+# Eigen is header-only and stays inside: no public header uses it, so hosts need not have it
+# (its headers only: a static library would pass a linked target on to the host's link).
 # METIS is linked in (a static library passes it on to the host's link line, not its headers).
-target_include_directories(crease_engine SYSTEM PRIVATE ${METIS_INCLUDE_DIR})
-target_link_libraries(crease_engine PUBLIC TBB::tbb PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen> ${METIS_LIBRARY})
+# oneTBB runs the world's threads inside: a host that brings its own job system links nothing
+# of it by hand. crease::tbb_arena is what a host that includes <crease/tbb_arena.hpp> links.
+target_include_directories(crease_engine SYSTEM PRIVATE ${METIS_INCLUDE_DIR}
+  $<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>)
+target_link_libraries(crease_engine PRIVATE TBB::tbb ${METIS_LIBRARY})
+add_library(crease_tbb_arena INTERFACE)
+add_library(crease::tbb_arena ALIAS crease_tbb_arena)
+set_target_properties(crease_tbb_arena PROPERTIES EXPORT_NAME tbb_arena)
+target_link_libraries(crease_tbb_arena INTERFACE crease_engine TBB::tbb)
 
-# The package: find_package(crease CONFIG) gives crease::crease (headers under include/crease).
+# The package: find_package(crease CONFIG) gives crease::crease (headers under include/crease)
+# and crease::tbb_arena.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(TARGETS crease_engine EXPORT creaseTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS crease_engine crease_tbb_arena EXPORT creaseTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY engine/include/crease DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT creaseTargets NAMESPACE crease:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/crease)
+# The build tree is a package too: find_package(crease) with CMAKE_PREFIX_PATH (or crease_DIR)
+# at the build directory, before any install.
+export(EXPORT creaseTargets NAMESPACE crease:: FILE ${PROJECT_BINARY_DIR}/creaseTargets.cmake)
 configure_package_config_file(cmake/creaseConfig.cmake.in ${PROJECT_BINARY_DIR}/creaseConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/crease)
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/creaseConfigVersion.cmake COMPATIBILITY SameMinorVersion)

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include "crease/grid.hpp"
@@ -22,6 +24,13 @@ namespace {
 enum Variant { kColoredSimd, kColoredScalar, kSerial, kColoredFlat };
 const char* kVariantNames[] = {"colored-gs", "colored-gs-scalar", "serial-gs", "colored-gs-flat"};
 
+// Set-up a benchmark cannot do without: a refusal ends the run with its message.
+void must(const Status& s) {
+  if (s.ok()) return;
+  std::fprintf(stderr, "crease_bench: %s\n", s.message.c_str());
+  std::abort();
+}
+
 // An n x n sheet of 1 cm cells, 1 m up.
 SheetDesc flatSheet(int n) {
   GridDesc g;
@@ -29,7 +38,7 @@ SheetDesc flatSheet(int n) {
   g.resolutionX = g.resolutionZ = n;
   g.origin = {0, 1, 0};
   GridMesh mesh;
-  makeGrid(g, &mesh);
+  must(makeGrid(g, &mesh));
   SheetDesc s;
   s.positions = std::move(mesh.positions);
   s.triangles = std::move(mesh.triangles);
@@ -47,18 +56,18 @@ void BM_Step(benchmark::State& state) {
   const Variant variant = Variant(state.range(2));
   SheetDesc s = flatSheet(n);
   World world;
-  world.setThreads(threads);
+  must(world.setThreads(threads));
   SolverSettings solver;
   solver.iterations = 5;
   solver.method = variant == kSerial ? SolverMethod::kSerialGaussSeidel : SolverMethod::kColoredGaussSeidel;
   solver.vectorize = variant != kColoredScalar;
-  world.state().banding = variant != kColoredFlat;
-  world.setSolver(solver);
+  stateOf(world).banding = variant != kColoredFlat;
+  must(world.setSolver(solver));
   SheetId id;
   if (!world.addSheet(s, &id).ok()) return state.SkipWithError("sheet refused");
   s = {};  // the world keeps what it needs: peak RSS then measures the engine, not this host
-  world.step(1.0f / 60.0f);  // bake outside the timing
-  for (auto _ : state) world.step(1.0f / 60.0f);
+  must(world.step(1.0f / 60.0f));  // bake outside the timing
+  for (auto _ : state) must(world.step(1.0f / 60.0f));
   const WorldInfo info = world.info();
   const double projections = double(solver.iterations) * double(info.edges + info.stencils);
   state.SetLabel(kVariantNames[variant]);
@@ -83,11 +92,11 @@ void BM_ThreadSpeedup(benchmark::State& state) {
   solver.iterations = 5;
   World worlds[2];
   for (int k = 0; k < 2; ++k) {
-    worlds[k].setThreads(k + 1);
-    worlds[k].setSolver(solver);
+    must(worlds[k].setThreads(k + 1));
+    must(worlds[k].setSolver(solver));
     SheetId id;
     if (!worlds[k].addSheet(s, &id).ok()) return state.SkipWithError("sheet refused");
-    worlds[k].step(1.0f / 60.0f);  // bake outside the timing
+    must(worlds[k].step(1.0f / 60.0f));  // bake outside the timing
   }
   constexpr int kTimedSteps = 4;  // a turn: one step to warm up, then these
   std::vector<double> ms[2];
@@ -95,10 +104,10 @@ void BM_ThreadSpeedup(benchmark::State& state) {
   for (auto _ : state) {
     for (int j = 0; j < 2; ++j) {
       World& world = worlds[(first + j) % 2];
-      world.step(1.0f / 60.0f);
+      must(world.step(1.0f / 60.0f));
       for (int t = 0; t < kTimedSteps; ++t) {
         const auto start = std::chrono::steady_clock::now();
-        world.step(1.0f / 60.0f);
+        must(world.step(1.0f / 60.0f));
         ms[(first + j) % 2].push_back(
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
       }
@@ -125,42 +134,42 @@ void BM_Hitch(benchmark::State& state) {
   SheetId id;
   if (!world.addSheet(flatSheet(n), &id).ok()) return state.SkipWithError("sheet refused");
   const uint32_t corners[] = {0, uint32_t(n - 1)}, middle[] = {uint32_t(n * (n / 2) + n / 2)};
-  world.pin(id, corners);
-  if (change == kUnpin) world.pin(id, middle);
-  for (int k = 0; k < 30; ++k) world.step(1.0f / 60.0f);
+  must(world.pin(id, corners));
+  if (change == kUnpin) must(world.pin(id, middle));
+  for (int k = 0; k < 30; ++k) must(world.step(1.0f / 60.0f));
   HandleId handle;
   const auto timedStep = [&] {
     const auto start = std::chrono::steady_clock::now();
-    world.step(1.0f / 60.0f);
+    must(world.step(1.0f / 60.0f));
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   };
   HandleDesc grab;
   grab.sheet = id;
   grab.particles = {middle[0]};
-  if (change == kRemoveHandle) world.addHandle(grab, &handle);
+  if (change == kRemoveHandle) must(world.addHandle(grab, &handle));
   SolverSettings other;
   other.method = change == kToSerial ? SolverMethod::kSerialGaussSeidel : SolverMethod::kPbd;
   std::vector<double> steady, after;
   for (auto _ : state) {
     steady.push_back(timedStep());
     switch (change) {  // the change, timed in the step after it, then undone
-      case kPin: world.pin(id, middle); break;
-      case kUnpin: world.unpin(id, middle); break;
-      case kAddHandle: world.addHandle(grab, &handle); break;
-      case kRemoveHandle: world.removeHandle(handle); break;
+      case kPin: must(world.pin(id, middle)); break;
+      case kUnpin: must(world.unpin(id, middle)); break;
+      case kAddHandle: must(world.addHandle(grab, &handle)); break;
+      case kRemoveHandle: must(world.removeHandle(handle)); break;
       case kToPbd:
-      case kToSerial: world.setSolver(other); break;
+      case kToSerial: must(world.setSolver(other)); break;
     }
     after.push_back(timedStep());
     switch (change) {
-      case kPin: world.unpin(id, middle); break;
-      case kUnpin: world.pin(id, middle); break;
-      case kAddHandle: world.removeHandle(handle); break;
-      case kRemoveHandle: world.addHandle(grab, &handle); break;
+      case kPin: must(world.unpin(id, middle)); break;
+      case kUnpin: must(world.pin(id, middle)); break;
+      case kAddHandle: must(world.removeHandle(handle)); break;
+      case kRemoveHandle: must(world.addHandle(grab, &handle)); break;
       case kToPbd:
-      case kToSerial: world.setSolver({}); break;
+      case kToSerial: must(world.setSolver({})); break;
     }
-    world.step(1.0f / 60.0f);
+    must(world.step(1.0f / 60.0f));
   }
   const double a = median(steady), b = median(after);
   state.SetLabel(kChangeNames[change]);
@@ -181,16 +190,16 @@ void BM_Sleep(benchmark::State& state) {
     for (Vec3& p : s.positions) p.y = 5e-5f;  // its half-thickness above the box
     s.systems |= kSystemBoxCollision;
     s.sleep = k == 0;
-    worlds[k].addSheet(s, &ids[k]);
-    worlds[k].addBox({{-1, -0.1f, -1}, {float(n), 0, float(n)}, 0.5f, {}}, nullptr);
-    for (int step = 0; step < 90; ++step) worlds[k].step(1.0f / 60.0f);
+    must(worlds[k].addSheet(s, &ids[k]));
+    must(worlds[k].addBox({{-1, -0.1f, -1}, {float(n), 0, float(n)}, 0.5f, {}}, nullptr));
+    for (int step = 0; step < 90; ++step) must(worlds[k].step(1.0f / 60.0f));
   }
   if (!worlds[0].measure(ids[0]).asleep) return state.SkipWithError("the sheet did not fall asleep");
   std::vector<double> ms[2];
   for (auto _ : state)
     for (int k = 0; k < 2; ++k) {
       const auto start = std::chrono::steady_clock::now();
-      worlds[k].step(1.0f / 60.0f);
+      must(worlds[k].step(1.0f / 60.0f));
       ms[k].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
     }
   const double asleep = median(ms[0]), awake = median(ms[1]);

@@ -2,7 +2,7 @@ find_package(Catch2 2.13 REQUIRED)
 include(Catch)
 
 file(GLOB_RECURSE CREASE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(FILTER CREASE_TEST_SOURCES EXCLUDE REGEX "/(fuzz|consumer)/")  # libFuzzer targets, the host project
+list(FILTER CREASE_TEST_SOURCES EXCLUDE REGEX "/(fuzz|consumer|api)/")  # libFuzzer targets, host projects
 add_executable(crease_tests ${CREASE_TEST_SOURCES})
 find_package(nlohmann_json 3 REQUIRED)
 target_link_libraries(crease_tests PRIVATE crease_scene Catch2::Catch2 nlohmann_json::nlohmann_json)
@@ -26,6 +26,7 @@ catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_S
 # The embedding example, and a host project built against the installed package and against
 # the source tree (labelled `package`: they configure and build a project of their own).
 add_test(NAME "example: tools/examples/embed runs a host loop on the host's arena" COMMAND crease_embed_example)
+add_test(NAME "example: tools/examples/game_loop rolls a ball through paper and lifts a grabbed corner" COMMAND crease_game_loop)
 # The accuracy sweep's tool, on a handful of runs: every run must give a finite error.
 add_test(NAME "accuracy: tools/accuracy_speed --quick writes its CSV with a number in every row"
   COMMAND ${PROJECT_SOURCE_DIR}/tools/accuracy_speed --quick --out ${PROJECT_BINARY_DIR}/accuracy-quick
@@ -34,7 +35,7 @@ add_test(NAME "accuracy: tools/accuracy_speed --quick writes its CSV with a numb
 add_test(NAME "accuracy: the defaults lie on the Pareto front of the committed sweep (tools/accuracy_chart --check)"
   COMMAND ${PROJECT_SOURCE_DIR}/tools/accuracy_chart --check ${PROJECT_SOURCE_DIR}/benchmarks/results
     ${PROJECT_BINARY_DIR}/bin)
-foreach(mode install subdirectory)
+foreach(mode install build-tree subdirectory)
   add_test(NAME "package: a host project builds and runs against crease (${mode})"
     COMMAND ${CMAKE_COMMAND} -DMODE=${mode} -DBUILD=${PROJECT_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}
       -DWORK=${PROJECT_BINARY_DIR}/consumer-${mode} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
@@ -58,3 +59,13 @@ if(TARGET crease_view AND XVFB_RUN)
     set_tests_properties("${name_${check}}" PROPERTIES LABELS viewer RESOURCE_LOCK xvfb)
   endforeach()
 endif()
+
+# Status is [[nodiscard]]: a host that drops one does not compile under -Werror=unused-result,
+# and the same host checking it does.
+foreach(host ignores_status checks_status)
+  add_test(NAME "api: ${host}.cpp under -Werror=unused-result"
+    COMMAND ${CMAKE_CXX_COMPILER} -std=c++20 -fsyntax-only -Werror=unused-result
+            -I${PROJECT_SOURCE_DIR}/engine/include ${CMAKE_CURRENT_SOURCE_DIR}/api/${host}.cpp)
+endforeach()
+set_tests_properties("api: ignores_status.cpp under -Werror=unused-result" PROPERTIES
+  PASS_REGULAR_EXPRESSION "unused-result")

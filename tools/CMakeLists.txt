@@ -5,7 +5,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(crease_scene STATIC scene.cpp obj_loader.cpp scene_runner.cpp render.cpp stress.cpp)
 target_include_directories(crease_scene PUBLIC ${PROJECT_SOURCE_DIR})
 # Tools, tests and benchmarks also reach the engine's internals (which use Eigen).
-target_link_libraries(crease_scene PUBLIC crease::crease Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(crease_scene PUBLIC crease::tbb_arena Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
 
 if(CREASE_BUILD_TOOLS)
   find_package(CLI11 REQUIRED)
@@ -17,7 +17,9 @@ if(CREASE_BUILD_TOOLS)
   target_link_libraries(crease_stress PRIVATE crease_scene CLI11::CLI11)
   target_compile_definitions(crease_stress PRIVATE CREASE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_executable(crease_embed_example examples/embed.cpp)
-  target_link_libraries(crease_embed_example PRIVATE crease::crease)
+  target_link_libraries(crease_embed_example PRIVATE crease::tbb_arena)
+  add_executable(crease_game_loop examples/game_loop.cpp)
+  target_link_libraries(crease_game_loop PRIVATE crease::crease)  # no oneTBB of its own
 endif()
 
 # crease_view (tools/viewer): a window to fold paper by hand. Optional: built when GLFW, Dear

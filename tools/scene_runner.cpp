@@ -150,12 +150,15 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   World world;
   if (Status s = world.setThreads(options.threads); !s.ok()) throw SceneError("--threads: " + s.message);
   const SheetId sheet = buildWorld(scene, world);
-  if (const Status s = world.bake(); !s.ok()) throw SceneError(scene.file.string() + ": " + s.message);  // set-up is not a step
+  const auto must = [&](const Status& s) {  // calls on the scene's own sheet
+    if (!s.ok()) throw SceneError(scene.file.string() + ": " + s.message);
+  };
+  must(world.bake());  // set-up is not a step
   MetricsRecorder recorder(scene, world, sheet);
 
   std::vector<Vec3> positions(world.particleCount(sheet));
   std::vector<std::array<uint32_t, 3>> triangles(world.triangleCount(sheet));
-  world.copyTriangles(sheet, triangles);
+  must(world.copyTriangles(sheet, triangles));
   if (options.out) {
     fs::create_directories(*options.out);
     if (options.writeObj || options.pngEvery > 0) fs::create_directories(*options.out / "frames");
@@ -165,7 +168,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   std::string trace;
   if (options.writeTrace) {
     rest.resize(positions.size());
-    world.copyRestPositions(sheet, rest);
+    must(world.copyRestPositions(sheet, rest));
     trace = std::string(kTraceColumns) + "\n";
   }
   std::vector<Image> strip;
@@ -190,13 +193,13 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
       trace += row;
     }
     if (options.writeObj) {
-      world.copyPositions(sheet, positions);
+      must(world.copyPositions(sheet, positions));
       char name[32];
       std::snprintf(name, sizeof name, "frame_%05lld.obj", static_cast<long long>(k + 1));
       writeObj(*options.out / "frames" / name, positions, triangles);
     }
     if (options.pngEvery > 0 && (k + 1) % options.pngEvery == 0) {
-      world.copyPositions(sheet, positions);
+      must(world.copyPositions(sheet, positions));
       char name[32];
       std::snprintf(name, sizeof name, "frame_%05lld.png", static_cast<long long>(k + 1));
       if (!renderPng(*options.out / "frames" / name, positions, triangles, boxesAt(scene, world.time())))
@@ -204,7 +207,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
     }
     // A panel once the run reaches each requested time (or at the last step).
     while (nextPanel < options.pngAt.size() && (world.time() >= options.pngAt[nextPanel] - 0.5 * scene.dt || k + 1 == scene.steps)) {
-      world.copyPositions(sheet, positions);
+      must(world.copyPositions(sheet, positions));
       strip.push_back(renderImage(positions, triangles, boxesAt(scene, world.time())));
       ++nextPanel;
     }
@@ -214,7 +217,7 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
 
   if (options.out) {
     if (options.writePng) {
-      world.copyPositions(sheet, positions);
+      must(world.copyPositions(sheet, positions));
       if (!renderPng(*options.out / "final.png", positions, triangles, boxesAt(scene, world.time())))
         throw SceneError((*options.out / "final.png").string() + ": cannot write");
     }

@@ -34,8 +34,10 @@ std::vector<KeyframeF> toKeys(const std::vector<Keyframe>& keys) {
 
 }  // namespace
 
-World::World() : state_(std::make_unique<WorldState>()) {}
+World::World() : state_(std::make_unique<Impl>()) {}
 World::~World() = default;
+World::World(World&&) noexcept = default;
+World& World::operator=(World&&) noexcept = default;
 
 Status World::create(const WorldDesc& desc, std::unique_ptr<World>* out) {
   auto world = std::make_unique<World>();
@@ -114,7 +116,7 @@ Status World::setParallelFor(const ParallelFor& parallelFor, int workers) {
 }
 
 Status setTaskArena(World& world, tbb::task_arena& arena) {
-  WorldState& w = world.state();
+  WorldState& w = stateOf(world);
   w.threads = std::max(1, arena.max_concurrency());
   w.ownArena = nullptr;
   w.ownPool = nullptr;
@@ -460,9 +462,23 @@ Status World::copyTriangles(SheetId id, std::span<std::array<uint32_t, 3>> out) 
   return Status::success();
 }
 
+bool World::isValid(SheetId id) const { return state_->sheetIds.find(id.index, id.generation) != IdSlots::kFree; }
+bool World::isValid(BoxId id) const { return state_->boxIds.find(id.index, id.generation) != IdSlots::kFree; }
+bool World::isValid(HandleId id) const { return state_->handleIds.find(id.index, id.generation) != IdSlots::kFree; }
+bool World::isValid(ColliderId id) const { return state_->colliderIds.find(id.index, id.generation) != IdSlots::kFree; }
+
 SheetMeasures World::measure(SheetId id) const {
-  const SheetRecord* s = findSheet(*state_, id);
-  return s ? measureSheet(*state_, *s) : SheetMeasures{};
+  if (const SheetRecord* s = findSheet(*state_, id)) return measureSheet(*state_, *s);
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  SheetMeasures m;
+  m.finite = false;
+  for (double* d : {&m.maxEdgeStrain, &m.mostStrainedEdgeStrain, &m.rmsEdgeStrain, &m.bendingEnergy, &m.kineticEnergy,
+                    &m.potentialEnergy, &m.totalEnergy, &m.penetration, &m.maxDrop, &m.maxSpeed,
+                    &m.maxPlasticCurvature, &m.maxDamage})
+    *d = nan;
+  m.momentum = m.angularMomentum = {float(nan), float(nan), float(nan)};
+  m.plasticStencils = -1;
+  return m;
 }
 
 double World::foldAngleDeg(SheetId id, std::array<float, 4> line) const {
@@ -472,7 +488,7 @@ double World::foldAngleDeg(SheetId id, std::array<float, 4> line) const {
 
 int64_t World::selfIntersections(SheetId id) const {
   const SheetRecord* s = findSheet(*state_, id);
-  if (!s) return 0;
+  if (!s) return -1;
   const auto positions = std::span<const Vec3f>(state_->particles.position).subspan(s->particleBegin, s->particleCount);
   return countSelfIntersections(positions, s->triangles);
 }

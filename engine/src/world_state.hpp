@@ -1,6 +1,7 @@
 #pragma once
 // Internal state of a World: the component stores and the cold per-entity records.
-// Systems, tests and benchmarks reach it through World::state(); hosts never do.
+// The engine reaches it through stateOf(world); tests and benchmarks do too (an internal
+// header: hosts never see it).
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -226,6 +227,15 @@ class WorldState {
   // particle (the self-contacts are the same either way; tests compare the two).
   bool strainCapActiveSet = true;
 };
+
+// World's private implementation is the engine's state.
+struct World::Impl : WorldState {};
+struct WorldAccess {
+  static WorldState& state(World& w) { return *w.state_; }
+  static const WorldState& state(const World& w) { return *w.state_; }
+};
+inline WorldState& stateOf(World& w) { return WorldAccess::state(w); }
+inline const WorldState& stateOf(const World& w) { return WorldAccess::state(w); }
 
 // Rebuilds what needsBake names (the layout, then the pins' part); step() runs it when it is
 // set. Deterministic.

@@ -1,4 +1,4 @@
-# ctest driver: cmake -DMODE=install|subdirectory -DBUILD=<crease build> -DSOURCE=<crease source>
+# ctest driver: cmake -DMODE=install|build-tree|subdirectory -DBUILD=<crease build> -DSOURCE=<crease source>
 #   -DWORK=<scratch dir> -P run.cmake. Installs (MODE=install) into WORK/prefix, configures and
 # builds the consumer in WORK/build, and runs it; any failing step fails the test.
 file(REMOVE_RECURSE ${WORK})
@@ -14,6 +14,8 @@ if(MODE STREQUAL "install")
     message(FATAL_ERROR "the installed headers are not exactly engine/include/crease")
   endif()
   set(how -DCMAKE_PREFIX_PATH=${WORK}/prefix)
+elseif(MODE STREQUAL "build-tree")
+  set(how -DCMAKE_PREFIX_PATH=${BUILD})
 else()
   set(how -DCREASE_SOURCE=${SOURCE})
 endif()

@@ -16,7 +16,7 @@ std::vector<Vec3> settle(const std::vector<std::string>& overrides) {
   World world;
   const SheetId id = test::runToEnd(scene, world);
   std::vector<Vec3> x(world.particleCount(id));
-  world.copyPositions(id, x);
+  REQUIRE(world.copyPositions(id, x).ok());
   return x;
 }
 
@@ -60,7 +60,7 @@ TEST_CASE("solver: the AVX2 sweeps give the scalar sweeps' bits", "[determinism]
       REQUIRE(world.pin(id, corners).ok());
     }
     for (int k = 0; k < 30; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
-    const WorldState& w = world.state();
+    const WorldState& w = stateOf(world);
     const SweepRanges& r = w.bendSweep;
     *mixed = false;
     for (int c = 0; c < r.colours; ++c)  // a change of kind inside a whole block of eight

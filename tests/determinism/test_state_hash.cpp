@@ -52,7 +52,7 @@ TEST_CASE("determinism: ties round a slot's corners give the same bits at 1, 2 a
     REQUIRE(world.addSheet(desc, &id).ok());
     REQUIRE(world.pin(id, top).ok());
     for (int k = 0; k < 3; ++k) REQUIRE(world.step(1.0f / 60).ok());
-    const TetherStore& ts = world.state().tethers;
+    const TetherStore& ts = stateOf(world).tethers;
     REQUIRE(ts.levelStart.size() >= 2);
     CHECK(ts.levelStart[1] - ts.levelStart[0] >= 2);  // the first level's corners: two or more
     CHECK(ts.groupStart[ts.levelStart[1]] - ts.groupStart[ts.levelStart[0]] >= WorldState::kParallelThreshold);

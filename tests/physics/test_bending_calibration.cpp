@@ -58,7 +58,7 @@ TEST_CASE("bending: a compliant sheet stretching in its plane is held by its str
     REQUIRE(world.pin(id, top).ok());
     for (int k = 0; k < 60; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
     std::vector<Vec3> x(world.particleCount(id));
-    world.copyPositions(id, x);
+    REQUIRE(world.copyPositions(id, x).ok());
     return std::make_pair(x, world.measure(id).maxEdgeStrain);
   };
   const auto [bent, bentStrain] = hang(kSystemStretch | kSystemBend);

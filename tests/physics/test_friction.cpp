@@ -23,9 +23,9 @@ double slideAlongSlope(World& world, SheetId id, double angleDeg, size_t first =
   REQUIRE(world.setSolver(solver).ok());
   std::vector<Vec3> before(world.particleCount(id)), after(before.size());
   for (int k = 0; k < 10; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());  // settle onto the support
-  world.copyPositions(id, before);
+  REQUIRE(world.copyPositions(id, before).ok());
   for (int k = 0; k < 60; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
-  world.copyPositions(id, after);
+  REQUIRE(world.copyPositions(id, after).ok());
   double moved = 0;
   for (size_t i = first; i < after.size(); ++i) moved = std::max(moved, double(after[i].x - before[i].x));
   return moved;

@@ -110,7 +110,7 @@ TEST_CASE("global step: pins, handles, damage and h refactor the blocks, and onl
   REQUIRE(world.step(1.0f / 30).ok());  // released: its particle is free again, without a bake
   CHECK(factorizations() == 9);
   // Damage raises a stencil's compliance: the bending block refactors.
-  world.state().stencils.compliance[world.state().globalStep.stencilBegin] *= 2;
+  stateOf(world).stencils.compliance[stateOf(world).globalStep.stencilBegin] *= 2;
   REQUIRE(world.step(1.0f / 30).ok());
   CHECK(factorizations() == 10);
 }
@@ -125,7 +125,7 @@ TEST_CASE("global step: the sparser ordering is chosen, for a strip and for a 12
   SheetId sheet;
   REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(1.27f, 128)), &sheet).ok());
   REQUIRE(world.step(1.0f / 60).ok());
-  const GlobalStep& g = world.state().globalStep;
+  const GlobalStep& g = stateOf(world).globalStep;
   REQUIRE(g.bending);
   REQUIRE(g.tension);
   CHECK(g.bending->matrixL().nestedExpression().nonZeros() < 1'300'000);
@@ -138,8 +138,8 @@ TEST_CASE("global step: the sparser ordering is chosen, for a strip and for a 12
   grid.pattern = GridPattern::kEquilateral;
   REQUIRE(strip.addSheet(test::gridSheet(grid), &sheet).ok());
   REQUIRE(strip.step(1.0f / 60).ok());
-  CHECK(strip.state().globalStep.tension->matrixL().nestedExpression().nonZeros() < 2100);
-  CHECK(strip.state().globalStep.bending->matrixL().nestedExpression().nonZeros() < 4000);
+  CHECK(stateOf(strip).globalStep.tension->matrixL().nestedExpression().nonZeros() < 2100);
+  CHECK(stateOf(strip).globalStep.bending->matrixL().nestedExpression().nonZeros() < 4000);
 }
 
 TEST_CASE("global step: a restored snapshot continues bit-identically", "[determinism][global]") {

@@ -25,11 +25,11 @@ TEST_CASE("handles: a driven corner follows its keyframes and falls freely after
   REQUIRE(world.addHandle(h, nullptr).ok());
   std::vector<Vec3> x(6);
   for (int k = 0; k < 15; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());  // t = 0.25 s
-  world.copyPositions(id, x);
+  REQUIRE(world.copyPositions(id, x).ok());
   CHECK(x[5].y == Approx(1.05f).epsilon(1e-5));  // halfway up its keyframes
   CHECK(x[5].x == Approx(0.02f));
   for (int k = 0; k < 45; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());  // t = 1 s, released at 0.5 s
-  world.copyPositions(id, x);
+  REQUIRE(world.copyPositions(id, x).ok());
   CHECK(x[5].y < 1.0f);  // let go: the whole sheet falls
 }
 
@@ -38,8 +38,8 @@ TEST_CASE("pins: pinned particles never move", "[physics][pins]") {
   World world;
   const SheetId id = test::runToEnd(scene, world);
   std::vector<Vec3> rest(world.particleCount(id)), x(rest.size());
-  world.copyRestPositions(id, rest);
-  world.copyPositions(id, x);
+  REQUIRE(world.copyRestPositions(id, rest).ok());
+  REQUIRE(world.copyPositions(id, x).ok());
   REQUIRE(scene.pins.size() == 2);
   for (uint32_t p : scene.pins) {
     CHECK(x[p].x == rest[p].x);

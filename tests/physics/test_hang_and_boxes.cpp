@@ -85,7 +85,7 @@ struct DropOnBox {
   }
   bool anyInside() const {
     std::vector<Vec3> x(world.particleCount(sheet));
-    world.copyPositions(sheet, x);
+    REQUIRE(world.copyPositions(sheet, x).ok());
     for (const Vec3& p : x)
       if (p.x > boxMin.x && p.x < boxMax.x && p.y > boxMin.y && p.y < boxMax.y && p.z > boxMin.z && p.z < boxMax.z)
         return true;
@@ -103,7 +103,7 @@ TEST_CASE("box: a sheet dropped on a box never ends a step inside it and comes t
     REQUIRE_FALSE(scene.anyInside());
   }
   std::vector<Vec3> x(scene.world.particleCount(scene.sheet));
-  scene.world.copyPositions(scene.sheet, x);
+  REQUIRE(scene.world.copyPositions(scene.sheet, x).ok());
   for (const Vec3& p : x) CHECK(p.y == Approx(0.5e-4).margin(1e-5));  // top face + half the thickness
   CHECK(scene.world.measure(scene.sheet).maxSpeed < 1e-3);
 }
@@ -133,7 +133,7 @@ TEST_CASE("box: sheets of one world rest on a box each at its own half-thickness
   for (int k = 0; k < 120; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
   const auto heights = [&](SheetId id) {
     std::vector<Vec3> x(world.particleCount(id));
-    world.copyPositions(id, x);
+    REQUIRE(world.copyPositions(id, x).ok());
     std::vector<float> y;
     for (const Vec3& p : x) y.push_back(p.y);
     return y;
@@ -156,7 +156,7 @@ TEST_CASE("box: a sheet falling onto a kinematic box lid moving up is pushed, ne
   REQUIRE(world.addBox(b, nullptr).ok());
   REQUIRE(world.step(1.0f / 60.0f).ok());
   std::vector<Vec3> x(s.positions.size());
-  world.copyPositions(id, x);
+  REQUIRE(world.copyPositions(id, x).ok());
   for (const Vec3& p : x) CHECK(p.y >= 0.3f);  // carried on the box's top face, not left below it
 }
 
@@ -179,7 +179,7 @@ TEST_CASE("fast_box: a thin box swept through a hanging sheet at 20 and 50 m/s p
     REQUIRE(world.step(scene.dt).ok());
     if (world.time() < box.keys.back().time) continue;
     swept = true;
-    world.copyPositions(id, x);
+    REQUIRE(world.copyPositions(id, x).ok());
     for (const Vec3& p : x) {
       const bool inFootprint = p.x > box.min.x && p.x < box.max.x && p.y > box.min.y && p.y < box.max.y;
       if (!inFootprint) continue;

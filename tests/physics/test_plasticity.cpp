@@ -55,7 +55,7 @@ struct Hinge {
     REQUIRE(world.addHandle(h, nullptr).ok());
   }
   double angle() const {
-    const auto& x = world.state().particles.position;
+    const auto& x = stateOf(world).particles.position;
     return dihedralAngle<double>(x[0].cast<double>(), x[1].cast<double>(), x[2].cast<double>(), x[3].cast<double>());
   }
   void run(double seconds) {
@@ -78,7 +78,7 @@ TEST_CASE("plasticity: a hinge held at k_max > kappa keeps k_p = k_max - kappa",
   const double kappa = 10.0, kMax = 25.0;
   Hinge h(kMax, 0.5, 0.7);
   h.run(3.0);
-  const double kp = std::abs(h.world.state().stencils.plasticCurvature[0]);
+  const double kp = std::abs(stateOf(h.world).stencils.plasticCurvature[0]);
   CHECK(kp == Approx(kMax - kappa).epsilon(0.02));
   // Released, the hinge settles at its plastic angle, not flat.
   CHECK(std::abs(h.angle()) / h.height == Approx(kMax - kappa).epsilon(0.02));
@@ -88,7 +88,7 @@ TEST_CASE("damage: never decreases and sets B_eff = B / (1 + gamma delta) on eve
   const Scene scene = loadScene(test::scenePath("seed_fold.json"));
   World world;
   buildWorld(scene, world);
-  const StencilStore& ss = world.state().stencils;
+  const StencilStore& ss = stateOf(world).stencils;
   const double gamma = scene.sheet.material.weakening;
   std::vector<float> previous;
   double worst = 0;
@@ -115,8 +115,8 @@ std::unique_ptr<World> foldedSheet(SheetId* id) {
   const Scene scene = loadScene(test::scenePath("seed_fold.json"));
   auto world = std::make_unique<World>();
   *id = test::runToEnd(scene, *world);
-  world->state().boxes.clear();
-  world->state().boxRecords.clear();
+  stateOf(*world).boxes.clear();
+  stateOf(*world).boxRecords.clear();
   REQUIRE(world->setGravity({0, 0, 0}).ok());
   SolverSettings relax = scene.solver;
   relax.damping = 10.0f;
@@ -129,7 +129,7 @@ std::unique_ptr<World> foldedSheet(SheetId* id) {
 // The bending energy of the world's model (rest vectors, compliances) at positions
 // R x + shift, evaluated in double: sum |v - F_m r_p|^2 / (2 alpha).
 double modelEnergy(const World& world, const Eigen::Matrix3d& rot, const Vec3d& shift) {
-  const WorldState& w = world.state();
+  const WorldState& w = stateOf(world);
   const StencilStore& ss = w.stencils;
   double e = 0;
   for (size_t s = 0; s < ss.size(); ++s) {
@@ -147,7 +147,7 @@ double modelEnergy(const World& world, const Eigen::Matrix3d& rot, const Vec3d& 
 }
 
 void moveRigidly(World& world, const Eigen::Matrix3f& rot, const Vec3f& shift) {
-  ParticleStore& ps = world.state().particles;
+  ParticleStore& ps = stateOf(world).particles;
   for (size_t i = 0; i < ps.size(); ++i) {
     ps.position[i] = rot * ps.position[i] + shift;
     ps.p(i) = ps.position[i];
@@ -192,7 +192,7 @@ TEST_CASE("plasticity: a folded sheet in free fall gains no angular momentum and
   const double l = std::sqrt(double(m.angularMomentum.x) * m.angularMomentum.x + double(m.angularMomentum.y) * m.angularMomentum.y +
                              double(m.angularMomentum.z) * m.angularMomentum.z);
   // Moment of inertia about the centre of mass (an upper bound of the principal moments).
-  const ParticleStore& ps = world->state().particles;
+  const ParticleStore& ps = stateOf(*world).particles;
   double mass = 0, inertia = 0;
   Vec3d centre = Vec3d::Zero();
   for (size_t i = 0; i < ps.size(); ++i) mass += 1.0 / ps.inverseMass(i), centre += ps.position[i].cast<double>() / ps.inverseMass(i);
@@ -227,8 +227,8 @@ TEST_CASE("plasticity: a curved rest mesh keeps its shape and does not drift or 
   World world;
   const SheetId id = test::runToEnd(scene, world);
   std::vector<Vec3> rest(world.particleCount(id)), x(rest.size());
-  world.copyRestPositions(id, rest);
-  world.copyPositions(id, x);
+  REQUIRE(world.copyRestPositions(id, rest).ok());
+  REQUIRE(world.copyPositions(id, x).ok());
   double worst = 0;
   for (size_t i = 0; i < x.size(); ++i)
     worst = std::max(worst, double(std::hypot(x[i].x - rest[i].x, x[i].y - rest[i].y, x[i].z - rest[i].z)));

@@ -61,7 +61,7 @@ TEST_CASE("self-collision: pinned vertices hold up the sheet that falls onto the
     crossings = std::max(crossings, world.selfIntersections(id));
   }
   std::vector<Vec3> x(world.particleCount(id));
-  world.copyPositions(id, x);
+  REQUIRE(world.copyPositions(id, x).ok());
   float highest = -1;
   for (uint32_t i = 0; i < n; ++i) highest = std::max(highest, x[i].y);
   CHECK(crossings == 0);
@@ -97,7 +97,7 @@ TEST_CASE("self-collision: edge-edge contacts hold a strip that falls across two
       crossings = std::max(crossings, world.selfIntersections(id));
     }
     std::vector<Vec3> x(world.particleCount(id));
-    world.copyPositions(id, x);
+    REQUIRE(world.copyPositions(id, x).ok());
     float lowest = 1;
     for (uint32_t i = 8; i < 12; ++i) lowest = std::min(lowest, x[i].y);
     return std::make_pair(crossings, lowest);
@@ -167,7 +167,7 @@ TEST_CASE("self-collision: layers that start closer than the collision thickness
     REQUIRE(world.step(1.0f / 240.0f).ok());
     fastest = std::max(fastest, world.measure(id).maxSpeed);
   }
-  world.copyPositions(id, x);
+  REQUIRE(world.copyPositions(id, x).ok());
   CHECK(fastest <= kMaxSeparationSpeed * 1.05);
   CHECK(fastest > 0.01);                      // they do separate
   CHECK(x[n].y - x[0].y > 0.0005f + 0.001f);  // by more than 1 mm in 0.1 s

@@ -125,7 +125,7 @@ TEST_CASE("strain cap: passes over the edges at moved particles project what pas
   World active, full;
   buildWorld(scene, active);
   buildWorld(scene, full);
-  full.state().strainCapActiveSet = false;
+  stateOf(full).strainCapActiveSet = false;
   int64_t passes = 0;
   for (int64_t k = 0; k < scene.steps; ++k) {
     REQUIRE(active.step(scene.dt).ok());

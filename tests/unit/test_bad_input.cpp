@@ -93,7 +93,7 @@ TEST_CASE("scene: collision_thickness 0 asks for the default, as Material's 0 do
   CHECK(zero.sheet.material.collisionThickness == 0.0f);
   World world;
   buildWorld(zero, world);
-  const SheetRecord& sheet = world.state().sheets[0];
+  const SheetRecord& sheet = stateOf(world).sheets[0];
   CHECK(sheet.material.collisionThickness > 0.0f);
   CHECK(sheet.material.collisionThickness == 0.25f * sheet.meanEdgeLength);  // the world's default
   CHECK(loadScene(file, {"sheet.material.collision_thickness=0.01"}).sheet.material.collisionThickness == 0.01f);

@@ -46,7 +46,7 @@ std::unique_ptr<World> gridWorld(GridPattern pattern, int n) {
 TEST_CASE("colouring: every grid pattern is coloured validly", "[unit][colouring]") {
   for (GridPattern pattern : {GridPattern::kRegular, GridPattern::kAlternating, GridPattern::kEquilateral}) {
     const auto w = gridWorld(pattern, 17);
-    const WorldState& s = w->state();
+    const WorldState& s = stateOf(*w);
     std::vector<uint8_t> written(s.particles.size());
     for (size_t i = 0; i < written.size(); ++i) written[i] = !s.pinned[i];
     checkValid(s.edges.particles, written, colourConstraints(std::span<const std::array<uint32_t, 2>>(s.edges.particles), written));
@@ -59,7 +59,7 @@ TEST_CASE("colouring: the world's sweeps are contiguous colour ranges with no sh
   const auto w = gridWorld(GridPattern::kRegular, 21);
   REQUIRE(w->bake().ok());
   const WorldInfo info = w->info();
-  const WorldState& s = w->state();
+  const WorldState& s = stateOf(*w);
   CHECK(info.stretchColours >= 6);  // lower bound: six edges meet at an interior particle
   for (size_t r = 0; r + 1 < s.stretchSweep.start.size(); ++r) {
     std::set<uint32_t> touched;
@@ -103,7 +103,7 @@ TEST_CASE("colouring: large sheets are laid out in bands whose halves share no p
     const auto w = gridWorld(pattern, 160);
     REQUIRE(w->bake().ok());
     const WorldInfo info = w->info();
-    const WorldState& s = w->state();
+    const WorldState& s = stateOf(*w);
     INFO("pattern " << int(pattern));
     CHECK(s.stretchSweep.bands == 6);  // 25,600 particles in bands of about 4,096
     CHECK(s.bendSweep.bands == 6);
@@ -133,7 +133,7 @@ TEST_CASE("colouring: a constraint that finds no free colour goes to the overflo
 TEST_CASE("colouring: a rebake gives the same layout (the world's snapshots stay its own)", "[unit][colouring]") {
   const auto w = gridWorld(GridPattern::kAlternating, 160);  // banded
   REQUIRE(w->bake().ok());
-  const WorldState& s = w->state();
+  const WorldState& s = stateOf(*w);
   const auto edges = s.edges.particles;
   const auto stencils = s.stencils.particles;
   std::vector<std::byte> saved(w->snapshotSize());
@@ -152,7 +152,7 @@ TEST_CASE("colouring: edges under a tenth of their sheet's mean are solved last,
   const auto grid = gridWorld(GridPattern::kRegular, 21);
   REQUIRE(grid->bake().ok());
   CHECK(grid->info().stretchLate == 0);
-  CHECK_FALSE(grid->state().stretchSweep.hasLate);
+  CHECK_FALSE(stateOf(*grid).stretchSweep.hasLate);
 
   // The stress suite's slivers (every other column 0.1 mm from its neighbour, 2 cm cells),
   // alone and beside a 160 x 160 grid, which makes the world banded.
@@ -165,7 +165,7 @@ TEST_CASE("colouring: edges under a tenth of their sheet's mean are solved last,
     if (banded) REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(0.2f, 160)), &other).ok());
     REQUIRE(world.bake().ok());
     const WorldInfo info = world.info();
-    const WorldState& s = world.state();
+    const WorldState& s = stateOf(world);
     const SweepRanges& r = s.stretchSweep;
     REQUIRE(r.hasLate);
     CHECK(r.bands == (banded ? 6 : 1));
@@ -197,10 +197,10 @@ TEST_CASE("colouring: pins, handles and a switch to plain PBD keep the layout, a
   // (the hitch benchmark, BM_Hitch, times the step after each).
   auto w = gridWorld(GridPattern::kRegular, 21);
   CHECK(w->info().stretchColours == 0);  // not baked yet, and a query does not bake
-  CHECK(w->state().needsBake != 0);
+  CHECK(stateOf(*w).needsBake != 0);
   REQUIRE(w->bake().ok());
   CHECK(w->info().stretchColours >= 6);
-  const WorldState& s = w->state();
+  const WorldState& s = stateOf(*w);
   const auto edges = s.edges.particles;
   const auto stencils = s.stencils.particles;
   const auto ranges = s.stretchSweep.start;

@@ -30,7 +30,7 @@ Counts colour(const std::vector<Vec3>& positions, const std::vector<std::array<u
   s.triangles = triangles;
   SheetId id;
   REQUIRE(w.addSheet(s, &id).ok());
-  const WorldState& st = w.state();
+  const WorldState& st = stateOf(w);
   const std::vector<uint8_t> written(st.particles.size(), 1);
   return {colourConstraints(std::span<const std::array<uint32_t, 2>>(st.edges.particles), written),
           colourConstraints(std::span<const std::array<uint32_t, 4>>(st.stencils.particles), written)};

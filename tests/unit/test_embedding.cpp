@@ -248,13 +248,13 @@ TEST_CASE("embedding: unpin gives a particle back its own mass, and targets move
   World world;
   SheetId id;
   REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(0.1f, 8, {0, 0.5f, 0})), &id).ok());
-  const float mass = world.state().particles.inverseMass(9);
+  const float mass = stateOf(world).particles.inverseMass(9);
   const uint32_t inner[] = {9};
   REQUIRE(world.pin(id, inner).ok());
-  CHECK(world.state().particles.inverseMass(9) == 0.0f);
+  CHECK(stateOf(world).particles.inverseMass(9) == 0.0f);
   REQUIRE(world.unpin(id, inner).ok());
-  CHECK(world.state().particles.inverseMass(9) == mass);  // the same bits
-  CHECK(world.state().pinned[9] == 0);
+  CHECK(stateOf(world).particles.inverseMass(9) == mass);  // the same bits
+  CHECK(stateOf(world).pinned[9] == 0);
 
   BoxId box;
   REQUIRE(world.addBox({{-1, -0.2f, -1}, {1, -0.1f, 1}, 0.5f, {}}, &box).ok());
@@ -269,12 +269,12 @@ TEST_CASE("embedding: unpin gives a particle back its own mass, and targets move
   std::vector<Vec3> x(64);
   REQUIRE(world.copyPositions(id, x).ok());
   CHECK(x[0].y == Approx(0.6f));
-  CHECK(world.state().boxes[0].min.y() == Approx(-0.25f));  // half way
+  CHECK(stateOf(world).boxes[0].min.y() == Approx(-0.25f));  // half way
   for (int k = 0; k < 30; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
-  CHECK(world.state().boxes[0].min.y() == Approx(-0.3f));
-  CHECK(world.state().boxes[0].max.y() == Approx(-0.2f));
+  CHECK(stateOf(world).boxes[0].min.y() == Approx(-0.3f));
+  CHECK(stateOf(world).boxes[0].max.y() == Approx(-0.2f));
   REQUIRE(world.removeHandle(handle).ok());
-  CHECK(world.state().particles.inverseMass(0) > 0);  // free again
+  CHECK(stateOf(world).particles.inverseMass(0) > 0);  // free again
 }
 
 TEST_CASE("embedding: the host's arena and a host job system give the built-in scheduler's bits", "[unit][embedding]") {
@@ -349,7 +349,7 @@ TEST_CASE("embedding: vertex buffers, profile counters and debug drawing", "[uni
   tally = {};
   draw.flags = kDrawBoxes;
   world->debugDraw(draw);
-  CHECK(tally.lines == 12 * world->state().boxes.size());
+  CHECK(tally.lines == 12 * stateOf(*world).boxes.size());
   tally = {};
   draw.flags = kDrawCreases | kDrawDamage | kDrawPins;
   world->debugDraw(draw);

@@ -77,11 +77,11 @@ TEST_CASE("tethers: across a notch they follow the sheet, never the straight lin
   for (bool cut : {false, true}) {
     LSheet l;
     buildL(l, cut);
-    const TetherStore& ts = l.world.state().tethers;
+    const TetherStore& ts = stateOf(l.world).tethers;
     REQUIRE(ts.pinTies == l.rest.size() - 1);
-    const Vec3f pin = l.world.state().particles.rest[ts.anchor[0][0]];
+    const Vec3f pin = stateOf(l.world).particles.rest[ts.anchor[0][0]];
     for (size_t t = 0; t < ts.pinTies; ++t) {
-      const Vec3f x = l.world.state().particles.rest[ts.particle[t]];
+      const Vec3f x = stateOf(l.world).particles.rest[ts.particle[t]];
       const float straight = (x - pin).norm();
       const Vec3f inner(0.05f, 0.0f, 0.05f);
       // Along the sheet: straight where the line stays on it, else around the inner corner.
@@ -109,7 +109,7 @@ TEST_CASE("tethers: past the L's inner corner, particles are tied to the corner 
   for (bool cut : {false, true}) {
     LSheet l;
     buildL(l, cut);
-    const WorldState& w = l.world.state();
+    const WorldState& w = stateOf(l.world);
     const TetherStore& ts = w.tethers;
     const Vec3f inner(0.05f, 0.0f, 0.05f);
     size_t blocked = 0;
@@ -188,7 +188,7 @@ TEST_CASE("tethers: across a slit they go round its tip, and a tilted L builds",
     const uint32_t pin = 6;
     REQUIRE(world.pin(id, std::span<const uint32_t>(&pin, 1)).ok());
     REQUIRE(world.step(1e-3f).ok());
-    const WorldState& w = world.state();
+    const WorldState& w = stateOf(world);
     const Vec3f tip = w.particles.rest[w.sheets[0].particleBegin + w.sheets[0].slot(4)];
     const Vec3f pinned = w.particles.rest[w.sheets[0].particleBegin + w.sheets[0].slot(6)];
     for (size_t t = 0; t < w.tethers.pinTies; ++t) {
@@ -221,5 +221,5 @@ TEST_CASE("tethers: across a slit they go round its tip, and a tilted L builds",
   const uint32_t pin = 2;
   REQUIRE(world.pin(id, std::span<const uint32_t>(&pin, 1)).ok());
   REQUIRE(world.step(1e-3f).ok());
-  CHECK(world.state().tethers.pinTies == 10);
+  CHECK(stateOf(world).tethers.pinTies == 10);
 }

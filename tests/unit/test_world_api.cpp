@@ -44,8 +44,8 @@ TEST_CASE("world: a handle added after the first step follows its keys exactly",
   REQUIRE(world.addHandle(h, nullptr).ok());
   for (int k = 0; k < 30; ++k) REQUIRE(world.step(1.0f / 60.0f).ok());
   std::vector<Vec3> x(36), rest(36);
-  world.copyPositions(id, x);
-  world.copyRestPositions(id, rest);
+  REQUIRE(world.copyPositions(id, x).ok());
+  REQUIRE(world.copyRestPositions(id, rest).ok());
   CHECK(x[35].x == rest[35].x);
   CHECK(x[35].y == rest[35].y);
   CHECK(x[35].z == rest[35].z);
@@ -74,7 +74,7 @@ TEST_CASE("world: bad arguments leave the world unchanged", "[unit][world]") {
   CHECK(world.stateHash() == before);
   CHECK(world.info().particles == info.particles);
   CHECK(world.info().edges == info.edges);
-  CHECK(world.state().particles.inverseMass(3) > 0);  // the half-valid pin list pinned nothing
+  CHECK(stateOf(world).particles.inverseMass(3) > 0);  // the half-valid pin list pinned nothing
 }
 
 TEST_CASE("world: a badly ordered mesh is renumbered for locality and the API keeps the caller's numbering",
@@ -99,8 +99,8 @@ TEST_CASE("world: a badly ordered mesh is renumbered for locality and the API ke
   SheetId ia, ib;
   REQUIRE(a.addSheet(ordered, &ia).ok());
   REQUIRE(b.addSheet(scrambled, &ib).ok());
-  CHECK(a.state().sheets[0].originalOf.empty());     // a grid's rows are already local
-  CHECK_FALSE(b.state().sheets[0].originalOf.empty()); // the scrambled order is not
+  CHECK(stateOf(a).sheets[0].originalOf.empty());     // a grid's rows are already local
+  CHECK_FALSE(stateOf(b).sheets[0].originalOf.empty()); // the scrambled order is not
   const uint32_t pinsA[2] = {0, 31}, pinsB[2] = {inverse[0], inverse[31]};
   REQUIRE(a.pin(ia, pinsA).ok());
   REQUIRE(b.pin(ib, pinsB).ok());
@@ -119,8 +119,8 @@ TEST_CASE("world: a badly ordered mesh is renumbered for locality and the API ke
     REQUIRE(b.step(1.0f / 60.0f).ok());
   }
   std::vector<Vec3> xa(n), xb(n);
-  a.copyPositions(ia, xa);
-  b.copyPositions(ib, xb);
+  REQUIRE(a.copyPositions(ia, xa).ok());
+  REQUIRE(b.copyPositions(ib, xb).ok());
   double worst = 0;
   for (uint32_t k = 0; k < n; ++k) {
     const Vec3& p = xb[k];
@@ -133,7 +133,7 @@ TEST_CASE("world: a badly ordered mesh is renumbered for locality and the API ke
   REQUIRE(b.copyTriangles(ib, tris).ok());
   CHECK(tris == scrambled.triangles);
   std::vector<Vec3> rest(n);
-  b.copyRestPositions(ib, rest);
+  REQUIRE(b.copyRestPositions(ib, rest).ok());
   for (uint32_t k = 0; k < n; ++k) CHECK(rest[k].x == scrambled.positions[k].x);
   // measure() names its most strained edge in the caller's numbering too.
   const auto strainOf = [&](uint32_t i, uint32_t j) {
@@ -205,14 +205,14 @@ TEST_CASE("world: a mass scale multiplies a particle's lumped mass, and unpin gi
   SheetId id;
   REQUIRE(world.addSheet(desc, &id).ok());
   REQUIRE(world.step(1.0f / 60.0f).ok());
-  const float own = world.state().particles.inverseMass(0);  // a grid keeps its order: slot 0
+  const float own = stateOf(world).particles.inverseMass(0);  // a grid keeps its order: slot 0
   const uint32_t corner = 0;
   REQUIRE(world.pin(id, std::span<const uint32_t>(&corner, 1)).ok());
   REQUIRE(world.step(1.0f / 60.0f).ok());
-  CHECK(world.state().particles.inverseMass(0) == 0.0f);
+  CHECK(stateOf(world).particles.inverseMass(0) == 0.0f);
   REQUIRE(world.unpin(id, std::span<const uint32_t>(&corner, 1)).ok());
-  CHECK(world.state().particles.inverseMass(0) == own);
-  CHECK(world.state().particles.inverseMass(1) > 400 * own);
+  CHECK(stateOf(world).particles.inverseMass(0) == own);
+  CHECK(stateOf(world).particles.inverseMass(1) > 400 * own);
 }
 
 TEST_CASE("world: a hinge beside a pinned triangle bends at half the compliance, and unpinning restores it",
@@ -220,7 +220,7 @@ TEST_CASE("world: a hinge beside a pinned triangle bends at half the compliance,
   World world;
   SheetId id;
   REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(0.1f, 5)), &id).ok());
-  const WorldState& w = world.state();
+  const WorldState& w = stateOf(world);
   // Compliance by stencil (the bake may reorder the store).
   auto byStencil = [&] {
     std::map<std::array<uint32_t, 4>, float> out;
@@ -243,4 +243,54 @@ TEST_CASE("world: a hinge beside a pinned triangle bends at half the compliance,
   REQUIRE(world.unpin(id, twoRows).ok());
   REQUIRE(world.step(1e-3f).ok());
   CHECK(byStencil() == free);
+}
+
+TEST_CASE("world: ids compare and say whether they are valid, stale queries say so, and a world moves",
+          "[unit][world]") {
+  World world;
+  SheetId a, b;
+  REQUIRE(world.addSheet(gridSheet(6, {0, 1, 0}, kSystemStretch | kSystemBend | kSystemBoxCollision), &a).ok());
+  REQUIRE(world.addSheet(gridSheet(6, {1, 1, 0}, kSystemStretch | kSystemBend), &b).ok());
+  CHECK(a == a);
+  CHECK_FALSE(a == b);
+  CHECK(world.isValid(a));
+  CHECK_FALSE(world.isValid(SheetId{}));
+  BoxId box;
+  HandleId handle;
+  ColliderId collider;
+  REQUIRE(world.addBox({{-1, -0.1f, -1}, {1, 0, 1}, 0.5f, {}}, &box).ok());
+  HandleDesc h;
+  h.sheet = b;
+  h.particles = {0};
+  REQUIRE(world.addHandle(h, &handle).ok());
+  ColliderDesc plane;
+  plane.shape = ColliderShape::kPlane;
+  plane.normal = {0, 1, 0};
+  REQUIRE(world.addCollider(plane, &collider).ok());
+  CHECK((world.isValid(box) && world.isValid(handle) && world.isValid(collider)));
+  REQUIRE(world.removeSheet(b).ok());  // its handle goes with it
+  REQUIRE(world.removeBox(box).ok());
+  REQUIRE(world.removeCollider(collider).ok());
+  CHECK_FALSE(world.isValid(b));
+  CHECK_FALSE(world.isValid(handle));
+  CHECK_FALSE(world.isValid(box));
+  CHECK_FALSE(world.isValid(collider));
+  // Queries on the stale sheet give what no sheet gives.
+  const SheetMeasures m = world.measure(b);
+  CHECK_FALSE(m.finite);
+  CHECK(std::isnan(m.maxEdgeStrain));
+  CHECK(std::isnan(m.penetration));
+  CHECK(world.selfIntersections(b) == -1);
+  CHECK(std::isnan(world.foldAngleDeg(b, {0, 0, 1, 1})));
+  CHECK(world.particleCount(b) == 0);
+  // A moved world is the same world.
+  REQUIRE(world.step(1.0f / 60).ok());
+  const uint64_t hash = world.stateHash();
+  World moved(std::move(world));
+  CHECK(moved.stateHash() == hash);
+  CHECK(moved.isValid(a));
+  World assigned;
+  assigned = std::move(moved);
+  REQUIRE(assigned.step(1.0f / 60).ok());
+  CHECK(assigned.measure(a).finite);
 }

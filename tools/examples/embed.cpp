@@ -41,7 +41,8 @@ int main() {
   std::vector<float> vertices(world.particleCount(paper) * stride);
   for (int frame = 0; frame < 60; ++frame) {  // one second at 60 Hz
     if (crease::Status s = world.step(1.0f / 60.0f); !s.ok()) return std::fprintf(stderr, "%s\n", s.message.c_str()), 3;
-    world.copyVertices(paper, vertices, stride, 0, 3);
+    if (crease::Status s = world.copyVertices(paper, vertices, stride, 0, 3); !s.ok())
+      return std::fprintf(stderr, "%s\n", s.message.c_str()), 1;
   }
   const crease::SheetMeasures m = world.measure(paper);
   std::printf("embed: 60 frames, %zu particles, lowest point %.4f m, max edge strain %.2g, state hash %016llx\n",

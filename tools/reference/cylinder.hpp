@@ -37,7 +37,7 @@ inline double rolledEnergyRatio(GridPattern pattern, double R, double angle, int
   World w;
   SheetId id;
   if (!w.addSheet(s, &id).ok()) throw std::runtime_error("rolledEnergyRatio: sheet refused");
-  const WorldState& st = w.state();
+  const WorldState& st = stateOf(w);
   auto onEdge = [&](uint32_t i) {
     const Vec3f& p = st.particles.rest[i];
     return p.x() <= 1e-6f || p.x() >= size - 1e-6f || p.z() <= 1e-6f || p.z() >= d.sizeZ - 1e-6f;

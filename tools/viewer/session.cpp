@@ -88,15 +88,15 @@ void Session::load(const std::filesystem::path& file, const std::vector<std::str
   }
   recorder_ = std::make_unique<MetricsRecorder>(scene_, *world_, sheet_);
   triangles_.resize(world_->triangleCount(sheet_));
-  world_->copyTriangles(sheet_, triangles_);
+  report(world_->copyTriangles(sheet_, triangles_));
   rest_.resize(world_->particleCount(sheet_));
-  world_->copyRestPositions(sheet_, rest_);
+  report(world_->copyRestPositions(sheet_, rest_));
   refreshPositions();
 }
 
 void Session::refreshPositions() {
   positions_.resize(world_->particleCount(sheet_));
-  world_->copyPositions(sheet_, positions_);
+  report(world_->copyPositions(sheet_, positions_));
 }
 
 bool Session::step() {
@@ -157,12 +157,12 @@ void Session::drag(const Ray& ray) {
   const float t = dot(planePoint_ - ray.origin, planeNormal_) / along;
   if (!(t > 0)) return;
   target_ = ray.origin + t * ray.direction;
-  world_->setHandleTarget(*handle_, target_ - planePoint_, scene_.dt);
+  report(world_->setHandleTarget(*handle_, target_ - planePoint_, scene_.dt));
 }
 
 void Session::release() {
   if (!handle_) return;
-  world_->removeHandle(*handle_);
+  report(world_->removeHandle(*handle_));
   handle_.reset();
 }
 
@@ -194,7 +194,7 @@ void Session::dropBox() {
   box.max = {centre.x + half, hi.y + 0.02f + height, centre.z + half};
   BoxId id;
   if (!world_->addBox(box, &id).ok()) return;
-  world_->setBoxTarget(id, {0, floor + m.thickness + 2 * collision - box.min.y, 0}, 0.5f);
+  report(world_->setBoxTarget(id, {0, floor + m.thickness + 2 * collision - box.min.y, 0}, 0.5f));
 }
 
 }  // namespace crease::view

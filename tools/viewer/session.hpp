@@ -73,6 +73,9 @@ class Session {
 
  private:
   void refreshPositions();
+  void report(const Status& s) {  // a refused call shows in the panel, as a failed step does
+    if (!s.ok()) error_ = s.message;
+  }
   std::filesystem::path file_;
   std::vector<std::string> overrides_;
   std::string error_, solverError_;

@@ -19,7 +19,7 @@ enum class StatusCode {
 };
 
 // Result of an API call. Functions that fail leave the world as it was.
-struct Status {
+struct [[nodiscard]] Status {
   StatusCode code = StatusCode::kOk;
   std::string message;
 
@@ -28,18 +28,23 @@ struct Status {
   static Status error(StatusCode c, std::string m) { return {c, std::move(m)}; }
 };
 
-// Entity ids: index plus generation, so a stale id is caught.
+// Entity ids: index plus generation, so a stale id is caught (World::isValid). A default id
+// names nothing.
 struct SheetId {
   uint32_t index = UINT32_MAX, generation = 0;
+  friend bool operator==(const SheetId&, const SheetId&) = default;
 };
 struct BoxId {
   uint32_t index = UINT32_MAX, generation = 0;
+  friend bool operator==(const BoxId&, const BoxId&) = default;
 };
 struct HandleId {
   uint32_t index = UINT32_MAX, generation = 0;
+  friend bool operator==(const HandleId&, const HandleId&) = default;
 };
 struct ColliderId {
   uint32_t index = UINT32_MAX, generation = 0;
+  friend bool operator==(const ColliderId&, const ColliderId&) = default;
 };
 
 }  // namespace crease

@@ -227,8 +227,6 @@ struct WorldDesc {
   size_t maxParticles = 4'000'000;
 };
 
-class WorldState;
-
 // A World is used from one thread at a time (its own parallelism is inside step()); snapshot,
 // snapshotSize and debugDraw may still finish a pending bake, so they are not safe to call
 // concurrently.
@@ -241,6 +239,9 @@ class World {
   static Status create(const WorldDesc& desc, std::unique_ptr<World>* out);
   World(const World&) = delete;
   World& operator=(const World&) = delete;
+  // Moves the whole world; the moved-from World may only be assigned to or destroyed.
+  World(World&&) noexcept;
+  World& operator=(World&&) noexcept;
 
   Status setGravity(Vec3 g);                    // m/s^2, finite
   Status setSolver(const SolverSettings& s);
@@ -304,20 +305,27 @@ class World {
   // Calls draw.line / draw.point for what draw.flags select (outside the step).
   void debugDraw(const DebugDraw& draw) const;
 
+  // Whether an id names something in this world now.
+  bool isValid(SheetId id) const;
+  bool isValid(BoxId id) const;
+  bool isValid(HandleId id) const;
+  bool isValid(ColliderId id) const;
+
+  // Queries on a stale id return what cannot be real: measure gives finite = false and NaNs,
+  // foldAngleDeg NaN, selfIntersections -1, particleCount and triangleCount 0.
   SheetMeasures measure(SheetId sheet) const;
   // Fold probe (DESIGN 3.3): angle in degrees between the area-weighted mean normals of the
   // triangles whose rest centroids lie on either side of the line (x0,z0)-(x1,z1).
   double foldAngleDeg(SheetId sheet, std::array<float, 4> lineXZ) const;
-  // Pairs of non-adjacent triangles of the sheet that intersect (should stay 0).
+  // Pairs of non-adjacent triangles of the sheet that intersect (should stay 0; -1: no such sheet).
   int64_t selfIntersections(SheetId sheet) const;
   // FNV-1a over the bits of every position, all sheets in order: equal hashes, equal states.
   uint64_t stateHash() const;
 
-  WorldState& state() { return *state_; }  // internal: systems, tests and benchmarks
-  const WorldState& state() const { return *state_; }
-
  private:
-  std::unique_ptr<WorldState> state_;
+  struct Impl;  // the engine's state, private to it
+  friend struct WorldAccess;
+  std::unique_ptr<Impl> state_;
 };
 
 }  // namespace crease
