@@ -17,8 +17,10 @@ Vec3f closestOnSegment(const Vec3f& p, const Vec3f& a, const Vec3f& b) {
   return a + t * ab;
 }
 
-// Closest point to p on triangle abc (Ericson, Real-Time Collision Detection 5.1.5).
-Vec3f closestOnTriangle(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c) {
+// Closest point to p on triangle abc (Ericson, Real-Time Collision Detection 5.1.5); *inside
+// says whether it lies inside the triangle rather than on an edge or a corner.
+Vec3f closestOnTriangle(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Vec3f& c, bool* inside) {
+  *inside = false;
   const Vec3f ab = b - a, ac = c - a, ap = p - a;
   const float d1 = ab.dot(ap), d2 = ac.dot(ap);
   if (d1 <= 0 && d2 <= 0) return a;
@@ -35,6 +37,7 @@ Vec3f closestOnTriangle(const Vec3f& p, const Vec3f& a, const Vec3f& b, const Ve
   const float va = d3 * d6 - d5 * d4;
   if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
   const float denom = 1.0f / (va + vb + vc);
+  *inside = true;
   return a + ab * (vb * denom) + ac * (vc * denom);
 }
 
@@ -76,8 +79,9 @@ float boxDistance2(const Vec3f& p, const Vec3f& lo, const Vec3f& hi) {
   return d.squaredNorm();
 }
 
-// The nearest point of the mesh to p within sqrt(best2): its triangle, or UINT32_MAX.
-uint32_t nearestTriangle(const MeshBvh& m, const Vec3f& p, float best2, Vec3f* nearest) {
+// The nearest point of the mesh to p within sqrt(best2): its triangle, or UINT32_MAX, and
+// whether the point is inside that triangle (not on an edge or a corner).
+uint32_t nearestTriangle(const MeshBvh& m, const Vec3f& p, float best2, Vec3f* nearest, bool* inside) {
   uint32_t found = UINT32_MAX;
   uint32_t stack[64];
   int top = 0;
@@ -92,8 +96,9 @@ uint32_t nearestTriangle(const MeshBvh& m, const Vec3f& p, float best2, Vec3f* n
     }
     for (uint32_t k = node.first; k < node.first + node.count; ++k) {
       const auto& t = m.triangles[m.order[k]];
-      const Vec3f q = closestOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
-      if (const float d2 = (p - q).squaredNorm(); d2 < best2) best2 = d2, found = m.order[k], *nearest = q;
+      bool in;
+      const Vec3f q = closestOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]], &in);
+      if (const float d2 = (p - q).squaredNorm(); d2 < best2) best2 = d2, found = m.order[k], *nearest = q, *inside = in;
     }
   }
   return found;
@@ -209,11 +214,13 @@ bool colliderPlane(const ColliderGeometry& g, const Vec3f& s, const Vec3f& p, fl
     case ColliderKind::kCapsule: {
       const float r = g.radius + reach;
       Vec3f x = p;
+      const bool pInside = (p - closestOnSegment(p, g.a, g.b)).squaredNorm() < r * r;
       if ((s - closestOnSegment(s, g.a, g.b)).squaredNorm() >= r * r) {
         const float t = std::min({cylinderEntry(s, d, g.a, g.b, r), sphereEntry(s, d, g.a, r), sphereEntry(s, d, g.b, r)});
-        if (t == kInf) return false;
-        x = s + t * d;
-      } else if ((p - closestOnSegment(p, g.a, g.b)).squaredNorm() >= r * r) {
+        // (A start outside by a rounding error can find no entry: then p decides, as inside.)
+        if (t == kInf && !pInside) return false;
+        if (t != kInf) x = s + t * d;
+      } else if (!pInside) {
         return false;
       }
       const Vec3f q = closestOnSegment(x, g.a, g.b);
@@ -232,17 +239,18 @@ bool colliderPlane(const ColliderGeometry& g, const Vec3f& s, const Vec3f& p, fl
         return true;
       }
       Vec3f q;
+      bool inside;
       const float limit = std::max(reach, band);
-      const uint32_t tri = nearestTriangle(m, p, limit * limit, &q);
+      const uint32_t tri = nearestTriangle(m, p, limit * limit, &q, &inside);
       if (tri == UINT32_MAX) return false;
       const Vec3f away = p - q;
       const float dist = away.norm();
       Vec3f n = m.normals[tri];
-      if (n.dot(away) >= 0) {  // outside: within reach of the nearest point
+      if (inside && n.dot(away) < 0) {  // behind a triangle: inside, down to band
+        if (dist >= band) return false;
+      } else {  // in front, or beside an edge or corner (an open mesh's rim is outside)
         if (dist >= reach) return false;
         if (dist > 0) n = away / dist;
-      } else if (dist >= band) {
-        return false;
       }
       *normal = n, *offset = n.dot(q);
       return true;
@@ -261,10 +269,11 @@ float colliderDepth(const ColliderGeometry& g, const Vec3f& p, float band) {
       return -g.b.dot(p - g.a);
     case ColliderKind::kMesh: {
       Vec3f q;
-      const uint32_t tri = nearestTriangle(*g.mesh, p, band * band, &q);
+      bool inside;
+      const uint32_t tri = nearestTriangle(*g.mesh, p, band * band, &q, &inside);
       if (tri == UINT32_MAX) return -kInf;
       const float dist = (p - q).norm();
-      return g.mesh->normals[tri].dot(p - q) < 0 ? dist : -dist;
+      return inside && g.mesh->normals[tri].dot(p - q) < 0 ? dist : -dist;
     }
   }
   return -kInf;

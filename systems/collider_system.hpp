@@ -50,13 +50,15 @@ struct ColliderState {
 
 // The plane particle p gets from collider g (its shape at the origin) given its position s at
 // the substep's start, both in the collider's own frame: a contact if p is inside the shape
-// grown by `reach`, or s -> p entered it. A vertex behind a mesh counts as inside down to
-// `band`; deeper, it is taken to be on the far side of an open mesh. Whether there is one.
+// grown by `reach`, or s -> p entered it. A vertex behind a mesh's triangle counts as inside
+// down to `band`; deeper, it is taken to be on the far side of an open mesh, and beside an
+// edge or a corner (past an open mesh's rim) outside. Whether there is one.
 bool colliderPlane(const ColliderGeometry& g, const Vec3f& s, const Vec3f& p, float reach, float band, Vec3f* normal,
                    float* offset);
 
 // How deep point p (the collider's frame) is inside the shape; under 0 outside. For a mesh,
-// depth behind its nearest triangle down to `band`, else -infinity.
+// depth behind its nearest triangle (inside it, not beside an edge) down to `band`, else
+// -infinity.
 float colliderDepth(const ColliderGeometry& g, const Vec3f& p, float band);
 
 // Appends contacts between particles [begin, end) (free ones) and collider c, numbered `body`

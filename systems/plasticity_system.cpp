@@ -13,7 +13,7 @@ void applyPlasticity(StencilStore& ss, const ParticleStore& ps, const std::vecto
   for (size_t s = begin; s < end; ++s) {
     ss.plasticIncrement[s] = 0.0f;
     const PlasticMaterial& mat = materials[ss.sheet[s]];
-    if (!mat.plasticity) continue;
+    if (!mat.plasticity || mat.held) continue;
     const auto [i0, i1, i2, i3] = ss.particles[s];
     const float d = ss.hingeHeight[s];
     const float theta =

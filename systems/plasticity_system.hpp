@@ -21,6 +21,7 @@ struct PlasticMaterial {
   float yieldCurvature;  // kappa, 1/m
   float weakening;       // gamma
   bool plasticity, damage;
+  bool held = false;  // its sheet sleeps: its stencils are left as they are
 };
 
 // `materials` is indexed by the stencils' owning sheet; stencils [begin, end).

@@ -262,6 +262,7 @@ static void solveConstraints(WorldState& w, float h) {
 // stencils, and then no rest state.)
 static bool applyPlasticityAndDamage(WorldState& w) {
   if (!(w.anyPlasticity || w.anyDamage) || !w.stencils.hasRestState()) return false;
+  for (size_t k = 0; k < w.sheets.size(); ++k) w.plasticMaterials[k].held = w.sleep[k].asleep != 0;
   if (w.anyPlasticity) {
     forRange(w, w.stencils.size(),
              [&](size_t b, size_t e) { applyPlasticity(w.stencils, w.particles, w.plasticMaterials, b, e); });

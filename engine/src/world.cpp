@@ -50,8 +50,8 @@ Status World::create(const WorldDesc& desc, std::unique_ptr<World>* out) {
 
 Status World::setGravity(Vec3 g) {
   if (!finite(g)) return invalid("gravity must be finite (m/s^2)");
+  if (toF(g) != state_->gravity) wakeAll(*state_);  // a host may set the same every frame
   state_->gravity = toF(g);
-  wakeAll(*state_);
   return Status::success();
 }
 
@@ -81,8 +81,8 @@ Status World::setSolver(const SolverSettings& s) {
     state_->chebyshevPositions = {};
     state_->chebyshevLambda = {};
   }
+  if (!(s == old)) wakeAll(*state_);
   state_->solver = s;
-  wakeAll(*state_);
   return Status::success();
 }
 

@@ -29,6 +29,16 @@ uint64_t structureHash(const WorldState& w) {
                              w.handles.size(), w.colliders.size()};
   h = fnv(counts, sizeof counts, h);
   for (const HandleState& hs : w.handles) h = fnvArray(hs.particles, h);
+  for (const ColliderRecord& r : w.colliderRecords) {  // what each collider is, not only how many
+    const ColliderGeometry& g = r.geometry;
+    const float shape[] = {float(g.kind), g.a.x(), g.a.y(), g.a.z(), g.b.x(), g.b.y(), g.b.z(), g.radius,
+                           g.mesh ? float(g.mesh->triangles.size()) : 0.0f};
+    h = fnv(shape, sizeof shape, h);
+  }
+  for (const SheetRecord& s : w.sheets) {
+    const uint8_t sleeps = s.sleeps;
+    h = fnv(&sleeps, 1, h);
+  }
   return h;
 }
 
@@ -175,6 +185,12 @@ Status World::restore(std::span<const std::byte> in) {
     if (!finite || (w.pinned[i] && c.particles.inverseMass(i) != 0))
       return invalid("snapshot particle " + std::to_string(i) + " is not finite, or has mass where it is pinned");
   }
+  for (const ColliderState& s : c.colliders)
+    if (!s.translation.allFinite() || !s.displacement.allFinite() || !(s.friction >= 0) || !std::isfinite(s.friction))
+      return invalid("snapshot collider state is malformed");
+  for (const SheetSleep& s : c.sleep)
+    if (s.asleep > 1 || !(s.stillFor >= 0) || !std::isfinite(s.stillFor) || !s.lo.allFinite() || !s.hi.allFinite())
+      return invalid("snapshot sleep state is malformed");
   for (const HandleState& h : c.handles) {
     const bool anchored = std::all_of(h.anchor.begin(), h.anchor.end(), [](const Vec3f& a) { return a.allFinite(); });
     if (h.driving > 1 || !anchored) return invalid("snapshot handle state is malformed");
@@ -204,6 +220,7 @@ Status World::restore(std::span<const std::byte> in) {
   w.handles = std::move(c.handles);
   w.contacts.clear();
   w.selfContacts.clear();
+  std::fill(w.colliderTouch.begin(), w.colliderTouch.end(), ColliderTouch{});
   w.health = {};  // every restored value was checked finite
   return Status::success();
 }

@@ -210,3 +210,24 @@ TEST_CASE("colliders: a keyframed collider moves by its offsets, and setCollider
   REQUIRE(world.copyPositions(id, x).ok());
   CHECK(x[60].y == Approx(0.1 + kHalfThickness).margin(1e-4));
 }
+
+TEST_CASE("colliders: past an open mesh's rim is outside, whatever side of its last triangle", "[physics][colliders]") {
+  // A 20 cm square floor of two triangles facing up. A scrap of paper 2 mm below its plane and
+  // 1 mm beyond its edge is beside the rim, not inside it: it falls, not pushed 2 mm up.
+  ColliderDesc floor;
+  floor.shape = ColliderShape::kMesh;
+  floor.vertices = {{-0.1f, 0, -0.1f}, {0.1f, 0, -0.1f}, {0.1f, 0, 0.1f}, {-0.1f, 0, 0.1f}};
+  floor.triangles = {{0, 2, 1}, {0, 3, 2}};
+  World world;
+  SheetId id;
+  REQUIRE(world.addSheet(test::gridSheet(test::squareGrid(0.01f, 3, {0.101f, -0.002f, 0}),
+                                         kSystemStretch | kSystemBend | kSystemBoxCollision),
+                         &id)
+              .ok());
+  REQUIRE(world.addCollider(floor, nullptr).ok());
+  REQUIRE(world.step(1.0f / 60).ok());
+  std::vector<Vec3> x(world.particleCount(id));
+  REQUIRE(world.copyPositions(id, x).ok());
+  for (const Vec3& p : x) CHECK(p.y < -0.002f);
+  CHECK(world.measure(id).penetration == 0.0);  // and it is not counted as inside
+}

@@ -38,7 +38,10 @@ TEST_CASE("sleep: a hanging sheet falls asleep within 3 s of settling and is the
   CHECK(p.predictMs == 0.0);
   CHECK(p.solveMs == 0.0);
   CHECK(p.boxCollisionPasses == 0);
-  // wake() and the host's changes wake it.
+  // Settings set again unchanged (a host may every frame) leave it asleep; wake() wakes it.
+  REQUIRE(world.setGravity(scene.gravity).ok());
+  REQUIRE(world.setSolver(scene.solver).ok());
+  CHECK(world.measure(id).asleep);
   REQUIRE(world.wake(id).ok());
   CHECK_FALSE(world.measure(id).asleep);
   CHECK(world.wake(SheetId{9, 9}).code == StatusCode::kStaleId);

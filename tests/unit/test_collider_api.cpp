@@ -138,6 +138,13 @@ TEST_CASE("collider api: a snapshot carries a moving collider, and restoring con
   REQUIRE(fresh.restore(saved).ok());
   for (int k = 0; k < 40; ++k) REQUIRE(fresh.step(1.0f / 60).ok());
   CHECK(fresh.stateHash() == expected);
+  World sphereWorld;  // the same sheet beside a sphere: as many colliders, not the same
+  REQUIRE(sphereWorld.addSheet(test::gridSheet(test::squareGrid(0.2f, 11, {-0.1f, 0.05f, -0.1f}),
+                                               kSystemStretch | kSystemBend | kSystemBoxCollision),
+                               nullptr)
+              .ok());
+  REQUIRE(sphereWorld.addCollider(sphere({0, -1, 0}, 0.1f), nullptr).ok());
+  CHECK_THAT(sphereWorld.restore(saved).message, Contains("colliders"));
   World other;  // without the collider: a different world
   REQUIRE(other.addSheet(test::gridSheet(test::squareGrid(0.2f, 11, {-0.1f, 0.05f, -0.1f}),
                                          kSystemStretch | kSystemBend | kSystemBoxCollision),
@@ -182,7 +189,7 @@ TEST_CASE("collider scenes: a mesh's offset moves it, and `systems` without box_
   CHECK(scene.colliders[0].vertices[1].y == -0.5f);
   REQUIRE(scene.warnings.size() == 1);
   CHECK_THAT(scene.warnings[0], Contains("sheet.systems: warning: leaves out box_collision"));
-  for (const std::string command : {"validate " + file.string(),
+  for (const std::string& command : {"validate " + file.string(),
                                     "run --quiet --set duration=0.02 --out " + (dir.path / "out").string() + " " + file.string()}) {
     std::string err;
     CHECK(test::runCli(command, &err) == 0);

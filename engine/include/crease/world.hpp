@@ -77,6 +77,8 @@ struct SolverSettings {
   // The tension block's edge stiffness as beta = h^2 k_s / m, m the sheet's mean free particle
   // mass (dimensionless): higher holds the edges closer, at a worse conditioned matrix.
   float globalStiffness = 1e5f;      // beta, finite, > 0
+
+  bool operator==(const SolverSettings&) const = default;
 };
 
 struct SheetDesc {
@@ -122,7 +124,7 @@ struct ColliderDesc {
   std::vector<Keyframe> keys;   // translations from where it was added; empty = static
 };
 
-// What a collider did in the last step.
+// What a collider did in the last step (a sleeping sheet pushes on nothing: it counts none).
 struct ColliderContact {
   size_t particles = 0;  // particles it pushed in the step's last substep
   Vec3 impulse;          // N s, summed over the step: what it gave the sheets (resting on top: y > 0)
