@@ -122,8 +122,9 @@ void BM_ThreadSpeedup(benchmark::State& state) {
 
 // The step after a change a game makes at any time, against a steady step, in one process:
 // an n x n sheet (1 cm cells) hung by two corners at the default solver. Each iteration times
-// a steady step, makes the change, times the step after it, and undoes the change (untimed,
-// with a step of its own). Reports the medians and their ratio (issue 33: at most 3x).
+// a steady step, makes the change, times the step after it and the one after that (steady
+// again, in what now runs), and undoes the change (untimed, with a step of its own). Reports
+// the medians and their ratios (issue 33: at most 3x).
 enum Change { kPin, kUnpin, kAddHandle, kRemoveHandle, kToPbd, kToSerial };
 const char* kChangeNames[] = {"pin", "unpin", "add-handle", "remove-handle", "method-pbd", "method-serial-gs"};
 
@@ -149,7 +150,7 @@ void BM_Hitch(benchmark::State& state) {
   if (change == kRemoveHandle) must(world.addHandle(grab, &handle));
   SolverSettings other;
   other.method = change == kToSerial ? SolverMethod::kSerialGaussSeidel : SolverMethod::kPbd;
-  std::vector<double> steady, after;
+  std::vector<double> steady, after, settled;  // settled: the step after that
   for (auto _ : state) {
     steady.push_back(timedStep());
     switch (change) {  // the change, timed in the step after it, then undone
@@ -161,6 +162,7 @@ void BM_Hitch(benchmark::State& state) {
       case kToSerial: must(world.setSolver(other)); break;
     }
     after.push_back(timedStep());
+    settled.push_back(timedStep());
     switch (change) {
       case kPin: must(world.unpin(id, middle)); break;
       case kUnpin: must(world.pin(id, middle)); break;
@@ -171,11 +173,13 @@ void BM_Hitch(benchmark::State& state) {
     }
     must(world.step(1.0f / 60.0f));
   }
-  const double a = median(steady), b = median(after);
+  const double a = median(steady), b = median(after), c = median(settled);
   state.SetLabel(kChangeNames[change]);
   state.counters["ms_steady"] = a;
   state.counters["ms_after"] = b;
+  state.counters["ms_settled"] = c;
   state.counters["ratio"] = b / a;
+  state.counters["ratio_settled"] = b / c;  // against a steady step of what now runs
 }
 
 // A sheet asleep against the same sheet awake, in one process: n x n (1 cm cells) lying on a

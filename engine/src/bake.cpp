@@ -14,8 +14,6 @@ namespace crease {
 
 namespace {
 
-SweepRanges serialRanges(size_t n) { return {{0, uint32_t(n)}, 0, true}; }
-
 // The banded layout of a colouring (SweepRanges) and the store order that realises it, or
 // false when some constraint reaches past the next band (the caller then uses one band).
 // The colouring covers the constraints not marked `late`; those go to the late set, last.
@@ -59,18 +57,25 @@ bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> c
   return true;
 }
 
-// The topology's own constraint order: by edge, or by a stencil's hinge edge, (min, max).
-// Empty when the store is in it already (a first bake); a rebake restores it before
-// colouring, so the same world always gets the same layout.
+// The topology's own constraint order (mesh order): by edge, or by a stencil's hinge edge,
+// (min, max); the store's indices in that order.
 template <size_t N>
-std::vector<uint32_t> canonicalOrder(const std::vector<std::array<uint32_t, N>>& c) {
+std::vector<uint32_t> meshOrder(const std::vector<std::array<uint32_t, N>>& c) {
   const auto key = [&](uint32_t i) { return std::pair(std::min(c[i][0], c[i][1]), std::max(c[i][0], c[i][1])); };
   std::vector<uint32_t> order(c.size());
   std::iota(order.begin(), order.end(), 0u);
-  const auto less = [&](uint32_t a, uint32_t b) { return key(a) < key(b); };
-  if (std::is_sorted(order.begin(), order.end(), less)) return {};
-  std::stable_sort(order.begin(), order.end(), less);
+  std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
   return order;
+}
+
+// The mesh order, or empty when the store is in it already (a first bake); a rebake restores
+// it before colouring, so the same world always gets the same layout.
+template <size_t N>
+std::vector<uint32_t> canonicalOrder(const std::vector<std::array<uint32_t, N>>& c) {
+  std::vector<uint32_t> order = meshOrder(c);
+  for (uint32_t k = 0; k < order.size(); ++k)
+    if (order[k] != k) return order;
+  return {};
 }
 
 // Colours a store's constraints but the late ones and lays them out in bands (falling back
@@ -169,47 +174,35 @@ static void layOutConstraints(WorldState& w) {
   if (const std::vector<uint32_t> order = canonicalOrder(ss.particles); !order.empty()) permuteStencils(order);
   std::vector<uint8_t> global;
   const std::vector<GlobalSheet> globalCovered = globalSheets(w, &global);
+  // Every method keeps this layout: serial-gs sweeps it in mesh order through an index
+  // (bake), so a change of method never lays the stores out again.
   const std::vector<uint8_t> written(w.particles.size(), 1);
-  if (coloured(w.solver.method)) {
-    // Bands of about kBandParticles particles when there are enough of them to share out.
-    const size_t n = w.particles.size();
-    const int bands = w.banding ? int(std::min<size_t>(n / WorldState::kBandParticles, 1u << 16)) : 0;
-    const uint32_t bandSize = bands >= WorldState::kMinBands ? uint32_t((n + bands - 1) / bands) : UINT32_MAX;
-    const int bandCount = bands >= WorldState::kMinBands ? bands : 1;
-    // Gauss-Seidel leaves each constraint the error of the projections after it, about the same
-    // distance for every edge; on a 0.1 mm edge beside 2 cm ones (slivers) that read as 47%
-    // strain, most of it from the bending sweep. Edges under kLateEdgeFraction of their sheet's
-    // mean length are solved in order after the bending sweep instead (the late set), last to
-    // move. Edges come in canonical order (by lower particle), so sheets come one after another.
-    // (Empty when there are none: most sheets, whose bake then allocates nothing for it.)
-    std::vector<uint8_t> late;
-    for (size_t e = 0, k = 0; e < w.edges.size(); ++e) {
-      const uint32_t a = std::min(w.edges.particles[e][0], w.edges.particles[e][1]);
-      while (a >= w.sheets[k].particleBegin + w.sheets[k].particleCount) ++k;
-      if (!(w.edges.restLength[e] < WorldState::kLateEdgeFraction * w.sheets[k].meanEdgeLength)) continue;
-      late.resize(w.edges.size());
-      late[e] = 1;
-    }
-    std::vector<uint32_t> order;
-    w.stretchSweep = layOut(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written,
-                            std::span<const uint8_t>(late), bandSize, bandCount, &order);
-    permuteStore(order, w.edges);
-    w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written,
-                         std::span<const uint8_t>(global), bandSize, bandCount, &order);
-    permuteStencils(order);
-  } else {
-    w.stretchSweep = serialRanges(w.edges.size());
-    w.bendSweep = serialRanges(w.stencils.size());
-    if (!global.empty()) {  // the swept stencils first, in order, then the global step's
-      std::vector<uint32_t> order(ss.size());
-      std::iota(order.begin(), order.end(), 0u);
-      std::stable_partition(order.begin(), order.end(), [&](uint32_t k) { return !global[k]; });
-      permuteStencils(order);
-      const auto swept = uint32_t(std::count(global.begin(), global.end(), uint8_t(0)));
-      w.bendSweep.start = {0, swept, uint32_t(ss.size())};
-      w.bendSweep.hasLate = true;
-    }
+  // Bands of about kBandParticles particles when there are enough of them to share out.
+  const size_t n = w.particles.size();
+  const int bands = w.banding ? int(std::min<size_t>(n / WorldState::kBandParticles, 1u << 16)) : 0;
+  const uint32_t bandSize = bands >= WorldState::kMinBands ? uint32_t((n + bands - 1) / bands) : UINT32_MAX;
+  const int bandCount = bands >= WorldState::kMinBands ? bands : 1;
+  // Gauss-Seidel leaves each constraint the error of the projections after it, about the same
+  // distance for every edge; on a 0.1 mm edge beside 2 cm ones (slivers) that read as 47%
+  // strain, most of it from the bending sweep. Edges under kLateEdgeFraction of their sheet's
+  // mean length are solved in order after the bending sweep instead (the late set), last to
+  // move. Edges come in canonical order (by lower particle), so sheets come one after another.
+  // (Empty when there are none: most sheets, whose bake then allocates nothing for it.)
+  std::vector<uint8_t> late;
+  for (size_t e = 0, k = 0; e < w.edges.size(); ++e) {
+    const uint32_t a = std::min(w.edges.particles[e][0], w.edges.particles[e][1]);
+    while (a >= w.sheets[k].particleBegin + w.sheets[k].particleCount) ++k;
+    if (!(w.edges.restLength[e] < WorldState::kLateEdgeFraction * w.sheets[k].meanEdgeLength)) continue;
+    late.resize(w.edges.size());
+    late[e] = 1;
   }
+  std::vector<uint32_t> order;
+  w.stretchSweep = layOut(std::span<const std::array<uint32_t, 2>>(w.edges.particles), written,
+                          std::span<const uint8_t>(late), bandSize, bandCount, &order);
+  permuteStore(order, w.edges);
+  w.bendSweep = layOut(std::span<const std::array<uint32_t, 4>>(ss.particles), written,
+                       std::span<const uint8_t>(global), bandSize, bandCount, &order);
+  permuteStencils(order);
   buildGlobalStep(w.globalStep, globalCovered, w.particles.size(), w.edges, sweptEnd(w.bendSweep), uint32_t(ss.size()));
   w.strainCap = {};  // its adjacency names the old edge order
 }
@@ -230,6 +223,15 @@ void bake(WorldState& w) {
     w.stretchAdjacency = {};
     w.bendAdjacency = {};
     release(w.jacobiDelta);
+  }
+  if (w.solver.method == SolverMethod::kSerialGaussSeidel) {  // its sweep order (substep.cpp)
+    w.meshOrderEdges = meshOrder(w.edges.particles);
+    w.meshOrderStencils = meshOrder(w.stencils.particles);
+    const uint32_t swept = sweptEnd(w.bendSweep);  // not the global step's stencils
+    std::erase_if(w.meshOrderStencils, [swept](uint32_t s) { return s >= swept; });
+  } else {
+    release(w.meshOrderEdges);
+    release(w.meshOrderStencils);
   }
   // Tethers for sheets whose stretch the solve holds rigid; only permanent pins anchor them.
   std::vector<TetherSheet> tethered;

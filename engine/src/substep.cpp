@@ -204,9 +204,18 @@ static void iterateJacobi(WorldState& w, float invH2) {
 }
 
 // One Gauss-Seidel iteration: the stretch colours, the bending colours, then the slivers'
-// edges (the bake's late set), last to move.
+// edges (the bake's late set), last to move. serial-gs: every edge, then every stencil, in
+// mesh order, one at a time.
 static void iterateGaussSeidel(WorldState& w, float complianceScale) {
   ParticleStore& ps = w.particles;
+  if (w.solver.method == SolverMethod::kSerialGaussSeidel) {
+    for (const uint32_t e : w.meshOrderEdges) solveStretch(w.edges, ps, e, e + 1, complianceScale);
+    const bool rest = w.stencils.hasRestState();
+    for (const uint32_t s : w.meshOrderStencils)
+      rest ? solveBendingWithRest(w.stencils, ps, s, s + 1, complianceScale)
+           : solveBending(w.stencils, ps, s, s + 1, complianceScale);
+    return;
+  }
   sweep(w, w.stretchSweep, [&](size_t b, size_t e, bool independent) {
     if (independent && w.useAvx2)
       solveStretchAvx2(w.edges, ps, b, e, complianceScale);

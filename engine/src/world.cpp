@@ -71,9 +71,8 @@ Status World::setSolver(const SolverSettings& s) {
   if (!(std::isfinite(s.globalStiffness) && s.globalStiffness > 0))
     return invalid("solver global_stiffness must be positive and finite");
   const SolverSettings& old = state_->solver;
-  // The layout is the coloured methods' or the others' (mesh order); the global step's cover
-  // is part of it.
-  if (coloured(s.method) != coloured(old.method) || s.global != old.global || s.globalStiffness != old.globalStiffness ||
+  // Every method shares the layout; the global step's cover is part of it.
+  if (s.global != old.global || s.globalStiffness != old.globalStiffness ||
       (s.global != GlobalSolve::kOff && s.method != old.method))
     state_->needsBake |= kBakeLayout | kBakePins;
   if (s.method != old.method || s.vectorize != old.vectorize) state_->needsBake |= kBakePins;

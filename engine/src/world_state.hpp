@@ -143,7 +143,7 @@ struct StrainCapScratch {
 
 enum BakeFlags : uint8_t {
   kBakeLayout = 1,  // colouring and the stores' order (with the global step's cover)
-  kBakePins = 2,    // bending compliance by the clamps, tethers, Jacobi's adjacency
+  kBakePins = 2,    // bending compliance by the clamps, tethers, Jacobi's adjacency, serial's order
 };
 
 // Whether a method sweeps colour by colour (and so uses the coloured layout).
@@ -181,13 +181,14 @@ class WorldState {
   WorldHealth health;
 
   // What the next step (or World::bake) rebuilds first (bake.cpp): the layout when sheets
-  // come or go or the method orders its constraints otherwise; the pins' part when pins, the
-  // method or vectorize change. Handles change neither.
+  // come or go or the global step's cover changes; the pins' part when pins, the method or
+  // vectorize change. Handles change neither.
   uint8_t needsBake = kBakeLayout | kBakePins;
   bool useAvx2 = false;  // set by the bake: solver.vectorize and the CPU has AVX2
   SweepRanges stretchSweep, bendSweep;
   GlobalStep globalStep;  // set by the bake when solver.global is on and some sheet is covered
   JacobiAdjacency stretchAdjacency, bendAdjacency;  // jacobi only
+  std::vector<uint32_t> meshOrderEdges, meshOrderStencils;  // serial-gs only: its sweeps, store indices
   std::vector<Vec3f> jacobiDelta;                   // jacobi only: per-constraint corrections
   // Chebyshev acceleration only: the two iterates before the current one (slot k % 2 holds
   // iterate k), positions and the multipliers (edges, then the stencils' x, y, z).

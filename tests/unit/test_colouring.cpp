@@ -191,7 +191,7 @@ TEST_CASE("colouring: edges under a tenth of their sheet's mean are solved last,
   CHECK(run.measure(test::runToEnd(scene, run)).maxEdgeStrain < 0.05);
 }
 
-TEST_CASE("colouring: pins, handles and a switch to plain PBD keep the layout, and info() bakes nothing",
+TEST_CASE("colouring: pins, handles and any change of method keep the layout, and info() bakes nothing",
           "[unit][colouring]") {
   // A game pins, grabs and lets go at any time: none of it may recolour or reorder the stores
   // (the hitch benchmark, BM_Hitch, times the step after each).
@@ -230,8 +230,16 @@ TEST_CASE("colouring: pins, handles and a switch to plain PBD keep the layout, a
   REQUIRE(w->setSolver(pbd).ok());
   CHECK(s.needsBake == kBakePins);
   same();
-  SolverSettings serial;  // mesh order: a layout of its own
+  SolverSettings serial;  // sweeps mesh order through an index: the same layout
   serial.method = SolverMethod::kSerialGaussSeidel;
   REQUIRE(w->setSolver(serial).ok());
-  CHECK((s.needsBake & kBakeLayout) != 0);
+  CHECK(s.needsBake == kBakePins);
+  same();
+  CHECK(s.meshOrderEdges.size() == s.edges.size());
+  SolverSettings jacobi;
+  jacobi.method = SolverMethod::kJacobi;
+  REQUIRE(w->setSolver(jacobi).ok());
+  CHECK(s.needsBake == kBakePins);
+  same();
+  CHECK(s.meshOrderEdges.empty());
 }

@@ -144,7 +144,7 @@ struct HandleDesc {
 // a change): colours and sets are 0 before the first.
 struct WorldInfo {
   size_t particles = 0, edges = 0, stencils = 0;
-  int stretchColours = 0, bendColours = 0;  // 0 with serial Gauss-Seidel and Jacobi
+  int stretchColours = 0, bendColours = 0;  // the layout's (serial-gs and jacobi keep it, sweeping otherwise)
   int stretchColourBound = 0, bendColourBound = 0;  // lower bounds (most constraints on one particle)
   size_t stretchOverflow = 0, bendOverflow = 0;       // constraints in the serial overflow set
   size_t stretchLate = 0;  // slivers' edges, solved in order after the bending sweep
