@@ -146,9 +146,6 @@ enum BakeFlags : uint8_t {
   kBakePins = 2,    // bending compliance by the clamps, tethers, Jacobi's adjacency, serial's order
 };
 
-// Whether a method sweeps colour by colour (and so uses the coloured layout).
-inline bool coloured(SolverMethod m) { return m == SolverMethod::kColoredGaussSeidel || m == SolverMethod::kPbd; }
-
 class WorldState {
  public:
   ParticleStore particles;
