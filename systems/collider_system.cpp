@@ -79,28 +79,37 @@ float boxDistance2(const Vec3f& p, const Vec3f& lo, const Vec3f& hi) {
   return d.squaredNorm();
 }
 
-// The nearest point of the mesh to p within sqrt(best2): its triangle, or UINT32_MAX, and
-// whether the point is inside that triangle (not on an edge or a corner).
-uint32_t nearestTriangle(const MeshBvh& m, const Vec3f& p, float best2, Vec3f* nearest, bool* inside) {
-  uint32_t found = UINT32_MAX;
+// Calls visit(triangle) for every triangle in the leaves whose bounds enter(lo, hi) accepts
+// (depth first; median splits keep the tree under 32 levels deep, so 64 slots suffice).
+template <class Enter, class Visit>
+void forTriangles(const MeshBvh& m, Enter&& enter, Visit&& visit) {
   uint32_t stack[64];
   int top = 0;
   stack[top++] = 0;
   while (top > 0) {
     const MeshBvh::Node& node = m.nodes[stack[--top]];
-    if (boxDistance2(p, node.lo, node.hi) >= best2) continue;
+    if (!enter(node.lo, node.hi)) continue;
     if (node.count == 0) {
       stack[top++] = node.first;
       stack[top++] = node.first + 1;
       continue;
     }
-    for (uint32_t k = node.first; k < node.first + node.count; ++k) {
-      const auto& t = m.triangles[m.order[k]];
-      bool in;
-      const Vec3f q = closestOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]], &in);
-      if (const float d2 = (p - q).squaredNorm(); d2 < best2) best2 = d2, found = m.order[k], *nearest = q, *inside = in;
-    }
+    for (uint32_t k = node.first; k < node.first + node.count; ++k) visit(m.order[k]);
   }
+}
+
+// The nearest point of the mesh to p within sqrt(best2): its triangle, or UINT32_MAX, and
+// whether the point is inside that triangle (not on an edge or a corner).
+uint32_t nearestTriangle(const MeshBvh& m, const Vec3f& p, float best2, Vec3f* nearest, bool* inside) {
+  uint32_t found = UINT32_MAX;
+  forTriangles(
+      m, [&](const Vec3f& lo, const Vec3f& hi) { return boxDistance2(p, lo, hi) < best2; },
+      [&](uint32_t tri) {
+        const auto& t = m.triangles[tri];
+        bool in;
+        const Vec3f q = closestOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]], &in);
+        if (const float d2 = (p - q).squaredNorm(); d2 < best2) best2 = d2, found = tri, *nearest = q, *inside = in;
+      });
   return found;
 }
 
@@ -109,38 +118,26 @@ uint32_t firstCrossing(const MeshBvh& m, const Vec3f& s, const Vec3f& p) {
   const Vec3f d = p - s;
   uint32_t found = UINT32_MAX;
   float best = kInf;
-  uint32_t stack[64];
-  int top = 0;
-  stack[top++] = 0;
-  while (top > 0) {
-    const MeshBvh::Node& node = m.nodes[stack[--top]];
-    if (!segmentCrossesBox(s, p, node.lo, node.hi)) continue;
-    if (node.count == 0) {
-      stack[top++] = node.first;
-      stack[top++] = node.first + 1;
-      continue;
-    }
-    for (uint32_t k = node.first; k < node.first + node.count; ++k) {
-      const uint32_t tri = m.order[k];
-      const Vec3f& n = m.normals[tri];
-      if (n.dot(d) >= 0) continue;  // moving out of, or along, its plane
-      const auto& corners = m.triangles[tri];
-      const Vec3f a = m.vertices[corners[0]], e1 = m.vertices[corners[1]] - a, e2 = m.vertices[corners[2]] - a;
-      // Moller-Trumbore: s + t d = a + u e1 + v e2.
-      const Vec3f h = d.cross(e2);
-      const float det = e1.dot(h);
-      if (det == 0) continue;
-      const float inv = 1.0f / det;
-      const Vec3f w = s - a;
-      const float u = inv * w.dot(h);
-      if (u < 0 || u > 1) continue;
-      const Vec3f q = w.cross(e1);
-      const float v = inv * d.dot(q);
-      if (v < 0 || u + v > 1) continue;
-      const float t = inv * e2.dot(q);
-      if (t >= 0 && t <= 1 && t < best) best = t, found = tri;
-    }
-  }
+  forTriangles(
+      m, [&](const Vec3f& lo, const Vec3f& hi) { return segmentCrossesBox(s, p, lo, hi); },
+      [&](uint32_t tri) {
+        if (m.normals[tri].dot(d) >= 0) return;  // moving out of, or along, its plane
+        const auto& corners = m.triangles[tri];
+        const Vec3f a = m.vertices[corners[0]], e1 = m.vertices[corners[1]] - a, e2 = m.vertices[corners[2]] - a;
+        // Moller-Trumbore: s + t d = a + u e1 + v e2.
+        const Vec3f h = d.cross(e2);
+        const float det = e1.dot(h);
+        if (det == 0) return;
+        const float inv = 1.0f / det;
+        const Vec3f w = s - a;
+        const float u = inv * w.dot(h);
+        if (u < 0 || u > 1) return;
+        const Vec3f q = w.cross(e1);
+        const float v = inv * d.dot(q);
+        if (v < 0 || u + v > 1) return;
+        const float t = inv * e2.dot(q);
+        if (t >= 0 && t <= 1 && t < best) best = t, found = tri;
+      });
   return found;
 }
 

@@ -20,7 +20,8 @@ static bool overlaps(const SheetSleep& s, const Vec3f& lo, const Vec3f& hi) {
   return !((lo.array() > s.hi.array()).any() || (hi.array() < s.lo.array()).any());
 }
 
-void wakeNearMotion(WorldState& w, const std::vector<uint8_t>& driving) {
+void wakeNearMotion(WorldState& w, double tEnd) {
+  if (!std::any_of(w.sleep.begin(), w.sleep.end(), [](const SheetSleep& s) { return s.asleep; })) return;
   const auto wakeOverlapping = [&](const Vec3f& lo, const Vec3f& hi) {
     for (SheetSleep& s : w.sleep)
       if (s.asleep && overlaps(s, lo, hi)) s = {};
@@ -34,12 +35,13 @@ void wakeNearMotion(WorldState& w, const std::vector<uint8_t>& driving) {
     const Vec3f from = s.translation - s.displacement;
     wakeOverlapping((g.lo + s.translation).cwiseMin(g.lo + from), (g.hi + s.translation).cwiseMax(g.hi + from));
   }
-  for (size_t k = 0; k < w.handles.size(); ++k) {
-    const HandleState& h = w.handles[k];
-    bool moved = h.driving != driving[k];
-    for (uint32_t i : h.particles) moved = moved || w.particles.p(i) != w.particles.position[i];
+  for (const HandleState& handle : w.handles) {
+    // driveHandles lets go once a substep's end passes the release: this one (w.time is still
+    // its start), if the last did not.
+    bool moved = !handle.driving && tEnd > handle.release && w.time <= handle.release;
+    for (uint32_t i : handle.particles) moved = moved || w.particles.p(i) != w.particles.position[i];
     if (moved)
-      if (const uint32_t sheet = sheetOfParticle(w, h.particles[0]); w.sleep[sheet].asleep) wakeSheet(w, sheet);
+      if (const uint32_t sheet = sheetOfParticle(w, handle.particles[0]); w.sleep[sheet].asleep) wakeSheet(w, sheet);
   }
 }
 

@@ -141,11 +141,8 @@ static void moveKinematics(WorldState& w, double tEnd) {
     w.colliders[c].displacement = translation - w.colliders[c].translation;
     w.colliders[c].translation = translation;
   }
-  if (w.handles.empty() && w.boxes.empty() && w.colliders.empty()) return;
-  std::vector<uint8_t> driving;
-  for (const HandleState& h : w.handles) driving.push_back(h.driving);
   if (!w.handles.empty()) driveHandles(w.particles, w.handles, tEnd);
-  wakeNearMotion(w, driving);
+  wakeNearMotion(w, tEnd);
 }
 
 // 3. Collide: box and collider contacts of the predicted positions (swept, relative to each

@@ -94,9 +94,9 @@ void wakeSheet(WorldState& w, uint32_t k);
 void wakeAll(WorldState& w);
 // Whether there are sheets and all of them sleep: a substep then only moves the bodies.
 bool allAsleep(const WorldState& w);
-// After the kinematics stage: wakes the sleeping sheets a moving box or collider reaches, and
-// those whose particles a handle moved or let go (driving: each handle's flag before it).
-void wakeNearMotion(WorldState& w, const std::vector<uint8_t>& driving);
+// After the kinematics stage of the substep ending at tEnd (w.time its start): wakes the
+// sleeping sheets a moving box or collider reaches, and those a handle moved or let go.
+void wakeNearMotion(WorldState& w, double tEnd);
 // Holds the sleeping sheets exactly still: their predicted positions back to their positions.
 void holdSleepers(WorldState& w);
 // After a step of dt: a sheet that has been still for long enough falls asleep.
