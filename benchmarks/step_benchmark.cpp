@@ -187,29 +187,41 @@ void BM_Hitch(benchmark::State& state) {
 // turns. Reports the medians and their ratio (issue 33: under a tenth).
 void BM_Sleep(benchmark::State& state) {
   const int n = int(state.range(0));
-  World worlds[2];  // asleep, awake
-  SheetId ids[2];
-  for (int k = 0; k < 2; ++k) {
+  // An asleep sheet alone, an awake one (sleep off) alone, and the two side by side.
+  World worlds[3];
+  SheetId asleep;
+  const auto add = [&](World& world, bool sleeps, float shift) {
     SheetDesc s = flatSheet(n);
-    for (Vec3& p : s.positions) p.y = 5e-5f;  // its half-thickness above the box
+    for (Vec3& p : s.positions) p.y = 5e-5f, p.x += shift;  // its half-thickness above the box
     s.systems |= kSystemBoxCollision;
-    s.sleep = k == 0;
-    must(worlds[k].addSheet(s, &ids[k]));
-    must(worlds[k].addBox({{-1, -0.1f, -1}, {float(n), 0, float(n)}, 0.5f, {}}, nullptr));
-    for (int step = 0; step < 90; ++step) must(worlds[k].step(1.0f / 60.0f));
+    s.sleep = sleeps;
+    SheetId id;
+    must(world.addSheet(s, &id));
+    return id;
+  };
+  const float beside = 0.01f * float(n) + 0.1f;
+  asleep = add(worlds[0], true, 0);
+  add(worlds[1], false, beside);
+  SheetId besideAsleep = add(worlds[2], true, 0);
+  add(worlds[2], false, beside);
+  for (World& world : worlds) {
+    must(world.addBox({{-1, -0.1f, -1}, {2 * float(n), 0, float(n)}, 0.5f, {}}, nullptr));
+    for (int step = 0; step < 90; ++step) must(world.step(1.0f / 60.0f));
   }
-  if (!worlds[0].measure(ids[0]).asleep) return state.SkipWithError("the sheet did not fall asleep");
-  std::vector<double> ms[2];
+  if (!worlds[0].measure(asleep).asleep || !worlds[2].measure(besideAsleep).asleep)
+    return state.SkipWithError("the sheet did not fall asleep");
+  std::vector<double> ms[3];
   for (auto _ : state)
-    for (int k = 0; k < 2; ++k) {
+    for (int k = 0; k < 3; ++k) {
       const auto start = std::chrono::steady_clock::now();
       must(worlds[k].step(1.0f / 60.0f));
       ms[k].push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
     }
-  const double asleep = median(ms[0]), awake = median(ms[1]);
-  state.counters["ms_asleep"] = asleep;
+  const double alone = median(ms[0]), awake = median(ms[1]), both = median(ms[2]);
+  state.counters["ms_asleep"] = alone;
   state.counters["ms_awake"] = awake;
-  state.counters["ratio"] = asleep / awake;
+  state.counters["ratio"] = alone / awake;
+  state.counters["ratio_beside"] = both / awake;  // an asleep sheet beside an awake one: about 1
 }
 
 void sweep(benchmark::internal::Benchmark* b) {

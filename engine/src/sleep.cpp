@@ -1,7 +1,8 @@
 // Sleeping (SheetDesc::sleep): a sheet still for long enough stops exactly where it is; while
 // every sheet sleeps a substep only moves the bodies. Sheets meet one another only through
-// bodies, so a sleeping sheet beside an awake one is simply held: whatever the solve did to it
-// is undone before the velocity update, which then reads zero.
+// bodies, so a sleeping sheet beside an awake one is skipped by predict, the colour sweeps and
+// the velocity update (forAwake), and held: whatever the other stages (tethers, the global
+// step, Jacobi, serial-gs, the strain cap) did to it is undone.
 #include "engine/src/world_internal.hpp"
 
 namespace crease {

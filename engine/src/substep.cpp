@@ -213,22 +213,29 @@ static void iterateGaussSeidel(WorldState& w, float complianceScale) {
            : solveBending(w.stencils, ps, s, s + 1, complianceScale);
     return;
   }
-  sweep(w, w.stretchSweep, [&](size_t b, size_t e, bool independent) {
-    if (independent && w.useAvx2)
-      solveStretchAvx2(w.edges, ps, b, e, complianceScale);
-    else
-      solveStretch(w.edges, ps, b, e, complianceScale);
+  const auto edgeParticle = [&](size_t e) { return w.edges.particles[e][0]; };
+  const auto stencilParticle = [&](size_t s) { return w.stencils.particles[s][0]; };
+  sweep(w, w.stretchSweep, [&](size_t begin, size_t end, bool independent) {
+    forAwake(w, begin, end, edgeParticle, [&](size_t b, size_t e) {
+      if (independent && w.useAvx2)
+        solveStretchAvx2(w.edges, ps, b, e, complianceScale);
+      else
+        solveStretch(w.edges, ps, b, e, complianceScale);
+    });
   });
-  sweep(w, w.bendSweep, [&](size_t b, size_t e, bool independent) {
-    if (w.stencils.hasRestState())
-      solveBendingWithRest(w.stencils, ps, b, e, complianceScale);
-    else if (independent && w.useAvx2)
-      solveBendingAvx2(w.stencils, ps, b, e, complianceScale);
-    else
-      solveBending(w.stencils, ps, b, e, complianceScale);
+  sweep(w, w.bendSweep, [&](size_t begin, size_t end, bool independent) {
+    forAwake(w, begin, end, stencilParticle, [&](size_t b, size_t e) {
+      if (w.stencils.hasRestState())
+        solveBendingWithRest(w.stencils, ps, b, e, complianceScale);
+      else if (independent && w.useAvx2)
+        solveBendingAvx2(w.stencils, ps, b, e, complianceScale);
+      else
+        solveBending(w.stencils, ps, b, e, complianceScale);
+    });
   });
   if (const SweepRanges& r = w.stretchSweep; r.hasLate)
-    solveStretch(w.edges, ps, r.start[r.lateRange()], r.start[r.lateRange() + 1], complianceScale);
+    forAwake(w, r.start[r.lateRange()], r.start[r.lateRange() + 1], edgeParticle,
+             [&](size_t b, size_t e) { solveStretch(w.edges, ps, b, e, complianceScale); });
 }
 
 // 4. The solve's iterations; multipliers start at zero every substep. Each iteration: the
@@ -296,8 +303,10 @@ void substep(WorldState& w, float h) {
   }
   const bool sleepers = std::any_of(w.sleep.begin(), w.sleep.end(), [](const SheetSleep& s) { return s.asleep; });
 
-  forRange(w, ps.size(), [&](size_t b, size_t e) { predictParticles(ps, b, e, w.gravity, h); });
-  if (sleepers) holdSleepers(w);
+  const auto self = [](size_t i) { return uint32_t(i); };
+  forRange(w, ps.size(), [&](size_t begin, size_t end) {
+    forAwake(w, begin, end, self, [&](size_t b, size_t e) { predictParticles(ps, b, e, w.gravity, h); });
+  });
   prof.predictMs += lap(clock);
 
   collideWithBodies(w);
@@ -315,7 +324,9 @@ void substep(WorldState& w, float h) {
   if (sleepers) holdSleepers(w);
   prof.solveMs += lap(clock);
 
-  forRange(w, ps.size(), [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });
+  forRange(w, ps.size(), [&](size_t begin, size_t end) {
+    forAwake(w, begin, end, self, [&](size_t b, size_t e) { updateParticles(ps, b, e, h, w.solver.damping); });
+  });
   prof.updateMs += lap(clock);
 
   if (applyPlasticityAndDamage(w)) prof.plasticityMs += lap(clock);

@@ -99,6 +99,30 @@ bool allAsleep(const WorldState& w);
 void wakeNearMotion(WorldState& w, double tEnd);
 // Holds the sleeping sheets exactly still: their predicted positions back to their positions.
 void holdSleepers(WorldState& w);
+// Calls body(b, e) on the runs of [begin, end) that belong to awake sheets, where item i
+// belongs to the sheet of particle particleOf(i) and items come sheet by sheet (particles
+// do, and so does each range of the bake's layouts, which keep mesh order): a sleeping
+// sheet's items are one run, found by bisection, so its step costs a search, not a sweep.
+template <class ParticleOf, class F>
+void forAwake(const WorldState& w, size_t begin, size_t end, ParticleOf&& particleOf, F&& body) {
+  for (size_t k = 0; k < w.sheets.size() && begin < end; ++k) {
+    if (!w.sleep[k].asleep) continue;
+    const uint32_t lo = w.sheets[k].particleBegin, hi = lo + w.sheets[k].particleCount;
+    const auto firstAtOrPast = [&](size_t from, uint32_t particle) {
+      size_t count = end - from;
+      while (count > 0) {
+        const size_t half = count / 2;
+        if (particleOf(from + half) < particle) from += half + 1, count -= half + 1;
+        else count = half;
+      }
+      return from;
+    };
+    const size_t first = firstAtOrPast(begin, lo), last = firstAtOrPast(first, hi);
+    if (first > begin) body(begin, first);
+    begin = last;
+  }
+  if (begin < end) body(begin, end);
+}
 // After a step of dt: a sheet that has been still for long enough falls asleep.
 void updateSleep(WorldState& w, float dt);
 

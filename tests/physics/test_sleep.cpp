@@ -1,5 +1,6 @@
 // Sleeping: a sheet at rest stops exactly, costs a check, and wakes when something reaches it.
 #include <catch2/catch.hpp>
+#include <cstring>
 
 #include "crease/world.hpp"
 #include "test_support.hpp"
@@ -111,4 +112,42 @@ TEST_CASE("sleep: a snapshot carries it, and the restored world sleeps on bit fo
     REQUIRE(world.step(scene.dt).ok());
   }
   CHECK(fresh.stateHash() == world.stateHash());
+}
+
+TEST_CASE("sleep: a sheet asleep beside an awake one stays still, and the awake one moves as if alone",
+          "[physics][sleep]") {
+  // A rests on a box and falls asleep; B (sleep off) hangs by one edge a metre away and swings.
+  SheetDesc a = test::gridSheet(test::squareGrid(0.2f, 9, {0, 5e-5f, 0}), kSystemStretch | kSystemBend | kSystemBoxCollision);
+  SheetDesc b = test::gridSheet(test::squareGrid(0.2f, 9, {1, 0.5f, 0}), kSystemStretch | kSystemBend | kSystemBoxCollision);
+  b.sleep = false;
+  const std::vector<uint32_t> edge = {0, 1, 2, 3, 4, 5, 6, 7, 8};
+  const auto same = [](const std::vector<Vec3>& x, const std::vector<Vec3>& y) {
+    return x.size() == y.size() && std::memcmp(x.data(), y.data(), x.size() * sizeof(Vec3)) == 0;
+  };
+  const auto swing = [&](bool withA, int threads) {
+    World world;
+    REQUIRE(world.setThreads(threads).ok());
+    SheetId ida{}, idb;
+    if (withA) REQUIRE(world.addSheet(a, &ida).ok());
+    REQUIRE(world.addSheet(b, &idb).ok());
+    REQUIRE(world.pin(idb, edge).ok());
+    REQUIRE(world.addBox({{-0.1f, -0.1f, -0.1f}, {0.3f, 0, 0.3f}, 0.5f, {}}, nullptr).ok());
+    std::vector<Vec3> still;
+    for (int k = 0; k < 180; ++k) {
+      REQUIRE(world.step(1.0f / 60.0f).ok());
+      if (!withA || !world.measure(ida).asleep) continue;
+      std::vector<Vec3> now(world.particleCount(ida));
+      REQUIRE(world.copyPositions(ida, now).ok());
+      if (still.empty()) still = now;
+      REQUIRE(same(now, still));  // asleep: not a bit moves
+    }
+    if (withA) CHECK(!still.empty());  // it did fall asleep
+    CHECK(world.measure(idb).maxSpeed > 0.01);  // still swinging
+    std::vector<Vec3> out(world.particleCount(idb));
+    REQUIRE(world.copyPositions(idb, out).ok());
+    return out;
+  };
+  const std::vector<Vec3> alone = swing(false, 1);
+  CHECK(same(swing(true, 1), alone));
+  CHECK(same(swing(true, 2), alone));
 }

@@ -8,11 +8,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 namespace {
 
-int fail(const crease::Status& s) { return std::fprintf(stderr, "game_loop: %s\n", s.message.c_str()), 1; }
+// Every call returns a [[nodiscard]] Status; its message names the field or element at fault.
+void must(const crease::Status& s) {
+  if (!s.ok()) std::fprintf(stderr, "game_loop: %s\n", s.message.c_str()), std::exit(1);
+}
 
 }  // namespace
 
@@ -24,24 +28,24 @@ int main() {
   grid.resolutionX = grid.resolutionZ = 24;
   grid.origin = {-0.15f, 5e-5f, -0.15f};
   crease::GridMesh mesh;
-  if (crease::Status s = crease::makeGrid(grid, &mesh); !s.ok()) return fail(s);
+  must(crease::makeGrid(grid, &mesh));
   crease::SheetDesc sheet;
   sheet.positions = mesh.positions;
   sheet.triangles = mesh.triangles;
   sheet.systems = crease::kSystemStretch | crease::kSystemBend | crease::kSystemBoxCollision;
   crease::SheetId paper;
-  if (crease::Status s = world.addSheet(sheet, &paper); !s.ok()) return fail(s);
+  must(world.addSheet(sheet, &paper));
   crease::ColliderDesc floor;
   floor.shape = crease::ColliderShape::kPlane;
   floor.normal = {0, 1, 0};
-  if (crease::Status s = world.addCollider(floor, nullptr); !s.ok()) return fail(s);
+  must(world.addCollider(floor, nullptr));
   crease::ColliderDesc ball;  // rolls along x at 0.5 m/s, 5 mm above the floor
   ball.shape = crease::ColliderShape::kSphere;
   ball.center = {-0.4f, 0.045f, 0.1f};
   ball.radius = 0.04f;
   crease::ColliderId ballId;
-  if (crease::Status s = world.addCollider(ball, &ballId); !s.ok()) return fail(s);
-  if (crease::Status s = world.bake(); !s.ok()) return fail(s);  // set-up at load time
+  must(world.addCollider(ball, &ballId));
+  must(world.bake());  // set-up at load time
 
   const size_t n = world.particleCount(paper), stride = 6;
   std::vector<float> vertices(n * stride);  // position, normal
@@ -56,7 +60,7 @@ int main() {
     gameTime += frameTime;
     // The game moves the ball to where it should be at the end of this frame.
     const float rolled = float(std::clamp(gameTime - 2.0, 0.0, 1.6) * 0.5);
-    if (crease::Status s = world.setColliderTarget(ballId, {rolled, 0, 0}, float(frameTime)); !s.ok()) return fail(s);
+    must(world.setColliderTarget(ballId, {rolled, 0, 0}, float(frameTime)));
     if (frame == 30) {  // the player clicks near the sheet's far corner: grab the nearest vertex
       const float click[3] = {0.16f, 0.0f, 0.16f};
       float best = INFINITY;
@@ -66,26 +70,23 @@ int main() {
         if (d < best) best = d, grabbed = i;
       }
       crease::HandleDesc h;
-      h.sheet = paper;
-      h.particles = {grabbed};  // held where it lies
-      if (crease::Status s = world.addHandle(h, &grab); !s.ok()) return fail(s);
+      h.sheet = paper, h.particles = {grabbed};  // held where it lies
+      must(world.addHandle(h, &grab));
       grabbedY = vertices[grabbed * stride + 1];
     }
     if (frame >= 30 && frame < 120)  // dragged up 10 cm over 90 frames, then held
-      if (crease::Status s = world.setHandleTarget(grab, {0, 0.1f * float(frame + 1 - 30) / 90.0f, 0}, float(frameTime));
-          !s.ok())
-        return fail(s);
+      must(world.setHandleTarget(grab, {0, 0.1f * float(frame + 1 - 30) / 90.0f, 0}, float(frameTime)));
     if (frame == 270) {
       liftedY = vertices[grabbed * stride + 1];
-      if (crease::Status s = world.removeHandle(grab); !s.ok()) return fail(s);  // let go
+      must(world.removeHandle(grab));  // let go
     }
     for (accumulator += frameTime; accumulator >= kStep; accumulator -= kStep) {
-      if (crease::Status s = world.step(kStep); !s.ok()) return fail(s);
+      must(world.step(kStep));
       crease::ColliderContact touch;  // what the ball did: a game plays a sound, slows the ball
-      if (crease::Status s = world.colliderContact(ballId, &touch); !s.ok()) return fail(s);
+      must(world.colliderContact(ballId, &touch));
       pushed = std::max(pushed, touch.particles);
     }
-    if (crease::Status s = world.copyVertices(paper, vertices, stride, 0, 3); !s.ok()) return fail(s);
+    must(world.copyVertices(paper, vertices, stride, 0, 3));
   }
   const crease::SheetMeasures m = world.measure(paper);
   std::printf("game_loop: %.2f s of game time, %.3f s simulated; the ball pushed up to %zu particles; the corner "
