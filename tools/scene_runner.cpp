@@ -135,6 +135,7 @@ Metrics MetricsRecorder::finish(const World& world) const {
   if (scene_.foldLine && m.finite) {
     m.foldAngleDeg = world.foldAngleDeg(sheet_, *scene_.foldLine);
     m.maxFoldAngleDeg = maxFold_;
+    if (const double offset = world.creaseOffset(sheet_, *scene_.foldLine); !std::isnan(offset)) m.creaseOffset = offset;
   }
   m.selfIntersections = m.finite ? world.selfIntersections(sheet_) : 0;
   m.stateHash = world.stateHash();
@@ -263,6 +264,7 @@ std::string metricsToJson(const Metrics& m) {
   j["angular_momentum"] = {m.angularMomentum.x, m.angularMomentum.y, m.angularMomentum.z};
   j["fold_angle_deg"] = m.foldAngleDeg ? number(*m.foldAngleDeg) : nullptr;
   j["max_fold_angle_deg"] = m.maxFoldAngleDeg ? number(*m.maxFoldAngleDeg) : nullptr;
+  j["crease_offset_m"] = m.creaseOffset ? number(*m.creaseOffset) : nullptr;
   j["self_intersections"] = m.selfIntersections;
   j["max_self_intersections"] = m.maxSelfIntersections;
   j["sleeping_sheets"] = m.sleepingSheets;

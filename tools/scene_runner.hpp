@@ -37,6 +37,7 @@ struct Metrics {
   Vec3 angularMomentum;
   double maxEdgeStrain = 0, rmsEdgeStrain = 0, bendingEnergy = 0, kineticEnergy = 0, maxSpeed = 0, maxDrop = 0;
   std::optional<double> foldAngleDeg, maxFoldAngleDeg;
+  std::optional<double> creaseOffset;  // m (World::creaseOffset), with a probe and a yielded hinge
   int64_t selfIntersections = 0, maxSelfIntersections = 0;
   int64_t sleepingSheets = 0;  // at the end (SheetDesc::sleep)
   int64_t asleepSteps = 0;     // steps after which the sheet slept

@@ -122,6 +122,23 @@ double probeFoldAngleDeg(const ParticleStore& ps, const SheetRecord& sheet, std:
   return std::acos(cosine) * 180.0 / std::numbers::pi;
 }
 
+double probeCreaseOffset(const WorldState& w, uint32_t sheet, std::array<float, 4> line) {
+  const StencilStore& ss = w.stencils;
+  const double x0 = line[0], z0 = line[1], dx = double(line[2]) - x0, dz = double(line[3]) - z0;
+  const double length = std::hypot(dx, dz);
+  if (!ss.hasRestState() || !(length > 0)) return std::nan("");
+  double weighted = 0, weights = 0;
+  for (size_t s = 0; s < ss.size(); ++s) {
+    if (ss.sheet[s] != sheet || ss.plasticCurvature[s] == ss.restCurvature[s]) continue;  // not yielded
+    const Vec3d a = w.particles.rest[ss.particles[s][0]].cast<double>(), b = w.particles.rest[ss.particles[s][1]].cast<double>();
+    const Vec3d mid = 0.5 * (a + b);
+    const double distance = (dx * (mid.z() - z0) - dz * (mid.x() - x0)) / length;
+    const double weight = std::abs(double(ss.plasticCurvature[s])) * (b - a).norm();
+    weighted += weight * distance * distance, weights += weight;
+  }
+  return weights > 0 ? std::sqrt(weighted / weights) : std::nan("");
+}
+
 uint64_t hashPositions(const ParticleStore& ps) {
   uint64_t h = 1469598103934665603ull;
   for (const Vec3f& p : ps.position)

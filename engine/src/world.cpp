@@ -485,6 +485,11 @@ double World::foldAngleDeg(SheetId id, std::array<float, 4> line) const {
   return s ? probeFoldAngleDeg(state_->particles, *s, line) : std::nan("");
 }
 
+double World::creaseOffset(SheetId id, std::array<float, 4> line) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  return s ? probeCreaseOffset(*state_, uint32_t(s - state_->sheets.data()), line) : std::nan("");
+}
+
 int64_t World::selfIntersections(SheetId id) const {
   const SheetRecord* s = findSheet(*state_, id);
   if (!s) return -1;

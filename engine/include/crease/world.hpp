@@ -314,11 +314,15 @@ class World {
   bool isValid(ColliderId id) const;
 
   // Queries on a stale id return what cannot be real: measure gives finite = false and NaNs,
-  // foldAngleDeg NaN, selfIntersections -1, particleCount and triangleCount 0.
+  // foldAngleDeg and creaseOffset NaN, selfIntersections -1, particleCount and triangleCount 0.
   SheetMeasures measure(SheetId sheet) const;
   // Fold probe (DESIGN 3.3): angle in degrees between the area-weighted mean normals of the
   // triangles whose rest centroids lie on either side of the line (x0,z0)-(x1,z1).
   double foldAngleDeg(SheetId sheet, std::array<float, 4> lineXZ) const;
+  // Where the sheet creased (metric crease_offset_m): the RMS distance in m of the yielded
+  // hinges' rest midpoints from the infinite line through (x0,z0) and (x1,z1), each weighted
+  // by its |plastic curvature| times its rest length; NaN without a yielded hinge.
+  double creaseOffset(SheetId sheet, std::array<float, 4> lineXZ) const;
   // Pairs of non-adjacent triangles of the sheet that intersect (should stay 0; -1: no such sheet).
   int64_t selfIntersections(SheetId sheet) const;
   // FNV-1a over the bits of every position, all sheets in order: equal hashes, equal states.
