@@ -54,6 +54,7 @@ add_library(crease_engine
   engine/src/strain_cap.cpp
   engine/src/world_io.cpp
   engine/src/sleep.cpp
+  engine/src/refine.cpp
   engine/src/sheet_topology.cpp
   engine/src/grid.cpp
   systems/colouring_system.cpp

@@ -13,7 +13,7 @@
 
 #include "crease/grid.hpp"
 #include "crease/world.hpp"
-#include "engine/src/world_state.hpp"
+#include "engine/src/world_internal.hpp"
 
 using namespace crease;
 
@@ -224,6 +224,52 @@ void BM_Sleep(benchmark::State& state) {
   state.counters["ratio_beside"] = both / awake;  // an asleep sheet beside an awake one: about 1
 }
 
+// Refinement (SheetDesc::refine) at n x n on a box. The sizing pass: a step of a sheet with
+// refinement on that finds nothing to split, against one with it off. A split: eight edges
+// split (engine/src/refine.cpp's splitEdges, as a pass that chose them does) and the step
+// after, which bakes the pins' part, against a steady step of the same world.
+void BM_Refine(benchmark::State& state) {
+  const int n = int(state.range(0));
+  World worlds[2];  // refinement off, on
+  SheetId ids[2];
+  for (int k = 0; k < 2; ++k) {
+    SheetDesc s = flatSheet(n);
+    for (Vec3& p : s.positions) p.y = 5e-5f;
+    s.systems |= kSystemBoxCollision;
+    s.sleep = false;
+    s.refine.enabled = k == 1;
+    must(worlds[k].addSheet(s, &ids[k]));
+    must(worlds[k].addBox({{-1, -0.1f, -1}, {float(n), 0, float(n)}, 0.5f, {}}, nullptr));
+    for (int step = 0; step < 10; ++step) must(worlds[k].step(1.0f / 60.0f));
+  }
+  const auto timed = [](auto&& f) {
+    const auto start = std::chrono::steady_clock::now();
+    f();
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  };
+  std::vector<double> off, on, split;
+  int round = 0;
+  for (auto _ : state) {
+    off.push_back(timed([&] { must(worlds[0].step(1.0f / 60.0f)); }));
+    on.push_back(timed([&] { must(worlds[1].step(1.0f / 60.0f)); }));
+    // Cell diagonals (the regular grid's), each cell split once: a row of them, 8 apart.
+    std::vector<std::array<uint32_t, 2>> edges;
+    const uint32_t row = uint32_t(2 + round % (n - 4)), shift = uint32_t(round / (n - 4));
+    for (uint32_t c = 2 + shift; c + 1 < uint32_t(n) && edges.size() < 8; c += 8)
+      edges.push_back({row * uint32_t(n) + c, (row + 1) * uint32_t(n) + c + 1});
+    ++round;
+    split.push_back(timed([&] {
+      splitEdges(stateOf(worlds[0]), 0, edges);
+      must(worlds[0].step(1.0f / 60.0f));
+    }));
+  }
+  if (worlds[1].measure(ids[1]).refinements != 0) return state.SkipWithError("the flat sheet was refined");
+  state.counters["ms_steady"] = median(off);
+  state.counters["sizing_ratio"] = median(on) / median(off);
+  state.counters["ms_split"] = median(split);
+  state.counters["split_ratio"] = median(split) / median(off);
+}
+
 void sweep(benchmark::internal::Benchmark* b) {
   b->ArgNames({"n", "threads", "variant"});
   for (int n : {11, 64, 128, 256, 512})
@@ -245,6 +291,7 @@ BENCHMARK(BM_Hitch)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+BENCHMARK(BM_Refine)->ArgName("n")->Arg(64)->Arg(128)->Iterations(60)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Sleep)->ArgName("n")->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();

@@ -338,7 +338,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
 
   if (!root.has("sheet")) root.fail("needs a sheet");
   const Field sheet = root["sheet"];
-  sheet.object({"grid", "mesh", "material", "systems", "sleep"});
+  sheet.object({"grid", "mesh", "material", "systems", "sleep", "refine"});
   if (sheet.has("sleep")) {
     if (!sheet["sleep"].value.is_boolean()) sheet["sleep"].fail("must be true or false");
     scene.sheet.sleep = sheet["sleep"].value.get<bool>();
@@ -365,6 +365,26 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     scene.sheet.triangles = std::move(mesh.triangles);
   }
   if (sheet.has("material")) scene.sheet.material = parseMaterial(sheet["material"]);
+  if (sheet.has("refine")) {
+    const Field r = sheet["refine"];
+    r.object({"enabled", "max_particles", "min_edge", "max_splits_per_step"});
+    RefineDesc& refine = scene.sheet.refine;
+    if (r.has("enabled")) {
+      if (!r["enabled"].value.is_boolean()) r["enabled"].fail("must be true or false");
+      refine.enabled = r["enabled"].value.get<bool>();
+    }
+    const size_t own = scene.sheet.positions.size();
+    if (r.has("max_particles")) {
+      refine.maxParticles = uint32_t(r["max_particles"].integer(1, int64_t(maxParticles)));
+      if (refine.maxParticles < own)
+        r["max_particles"].fail("must be at least the sheet's own " + std::to_string(own) + " particles (got " +
+                                std::to_string(refine.maxParticles) + ")");
+    }
+    if (r.has("min_edge")) refine.minEdge = float(r["min_edge"].positive());
+    if (r.has("max_splits_per_step")) refine.maxSplitsPerStep = uint32_t(r["max_splits_per_step"].integer(1, 1 << 20));
+    if (refine.enabled && scene.sheet.material.stretchCompliance > 0)
+      r.fail("needs an inextensible sheet (sheet.material.stretch_compliance 0)");
+  }
 
   if (root.has("boxes")) {
     const Field boxes = root["boxes"];

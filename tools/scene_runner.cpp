@@ -132,6 +132,8 @@ Metrics MetricsRecorder::finish(const World& world) const {
   m.maxPlasticCurvature = end.maxPlasticCurvature;
   m.maxDamage = end.maxDamage;
   m.plasticStencils = end.plasticStencils;
+  m.refinements = end.refinements;
+  m.particlesEnd = int64_t(world.particleCount(sheet_));
   if (scene_.foldLine && m.finite) {
     m.foldAngleDeg = world.foldAngleDeg(sheet_, *scene_.foldLine);
     m.maxFoldAngleDeg = maxFold_;
@@ -174,12 +176,23 @@ Metrics runScene(const Scene& scene, const RunOptions& options) {
   }
   std::vector<Image> strip;
   size_t nextPanel = 0;
+  uint64_t topology = world.topologyVersion(sheet);
   for (int64_t k = 0; k < scene.steps; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     const Status s = world.step(scene.dt);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const StepRecord step = recorder.record(world, ms, s);
     if (!s.ok()) break;
+    if (const uint64_t now = world.topologyVersion(sheet); now != topology) {  // refined: new particles, triangles
+      topology = now;
+      positions.resize(world.particleCount(sheet));
+      triangles.resize(world.triangleCount(sheet));
+      must(world.copyTriangles(sheet, triangles));
+      if (options.writeTrace) {
+        rest.resize(positions.size());
+        must(world.copyRestPositions(sheet, rest));
+      }
+    }
     if (options.writeTrace) {
       const SheetMeasures& now = step.measures;
       const auto [a, b] = now.mostStrainedEdge;  // {0, 0} when no edge is strained at all
@@ -273,6 +286,8 @@ std::string metricsToJson(const Metrics& m) {
   j["max_plastic_curvature"] = number(m.maxPlasticCurvature);
   j["max_damage"] = number(m.maxDamage);
   j["plastic_stencils"] = m.plasticStencils;
+  j["refinements"] = m.refinements;
+  j["particles_end"] = m.particlesEnd;
   j["state_hash"] = hashToHex(m.stateHash);
   if (!m.error.empty()) j["error"] = m.error;
   return j.dump(2) + "\n";

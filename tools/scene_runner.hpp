@@ -49,6 +49,8 @@ struct Metrics {
   double peakEdgeStrain = 0, maxPenetration = 0;
   double maxPlasticCurvature = 0, maxDamage = 0;
   int64_t plasticStencils = 0;
+  int64_t refinements = 0;   // edges split in the run (sheet.refine)
+  int64_t particlesEnd = 0;  // the sheet's particles at the end
   uint64_t stateHash = 0;
   std::string globalSolve = "off";  // what ran (WorldInfo::globalSolve)
   int64_t globalFactorizations = 0;

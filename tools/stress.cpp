@@ -221,6 +221,8 @@ std::string randomSceneJson(uint64_t seed, bool strainCap, bool chebyshev) {
   const int boxes = r.integer(0, 3);
   if (boxes > 0) systems.push_back("box_collision");
   sheet["systems"] = systems;
+  // A fifth of the inextensible sheets refine (sheet.refine), chosen by the seed, not a draw.
+  if (seed % 5 == 2 && material["stretch_compliance"] == 0.0) sheet["refine"] = {{"enabled", true}};
   s["sheet"] = sheet;
 
   const char* corners[] = {"top-left", "top-right", "bottom-left", "bottom-right"};

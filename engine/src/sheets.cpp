@@ -127,6 +127,17 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   for (size_t i = 0; i < desc.massScale.size(); ++i)
     if (!std::isfinite(desc.massScale[i]) || !(desc.massScale[i] > 0))
       return invalid("mass scale of particle " + std::to_string(i) + " must be positive and finite");
+  const RefineDesc& refine = desc.refine;
+  if (refine.enabled) {
+    if (refine.maxParticles != 0 && refine.maxParticles < desc.positions.size())
+      return invalid("refine max_particles (" + std::to_string(refine.maxParticles) + ") is under the sheet's own " +
+                     std::to_string(desc.positions.size()) + " particles");
+    if (!std::isfinite(refine.minEdge) || refine.minEdge < 0)
+      return invalid("refine min_edge must be positive and finite (m; 0 picks a quarter of the mean edge)");
+    if (refine.maxSplitsPerStep == 0) return invalid("refine max_splits_per_step must be at least 1");
+    if (desc.material.stretchCompliance > 0)
+      return invalid("refine needs an inextensible sheet (material stretch_compliance 0)");
+  }
   SheetTopology topo;
   if (Status s = buildSheetTopology(desc.positions, desc.triangles, &topo); !s.ok()) return s;
 
@@ -247,6 +258,12 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   if (desc.systems & kSystemSelfCollision)
     sheet.selfCollision = buildSelfCollisionMesh(sheet.triangles, base, sheet.particleCount);
   sheet.sleeps = desc.sleep;
+  if (refine.enabled) {
+    sheet.refine = refine;
+    if (sheet.refine.maxParticles == 0) sheet.refine.maxParticles = uint32_t(std::min<size_t>(4 * desc.positions.size(), UINT32_MAX));
+    if (sheet.refine.minEdge == 0) sheet.refine.minEdge = 0.25f * sheet.meanEdgeLength;
+    initRefinement(w, sheet);
+  }
   w.sheets.push_back(std::move(sheet));
   w.sleep.emplace_back();
   w.needsBake = kBakeLayout | kBakePins;

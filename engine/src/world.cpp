@@ -363,7 +363,10 @@ Status World::step(float dt) {
   size_t first = ps.size();
   for (size_t i = ps.size(); i-- > 0;)
     if (!ps.position[i].allFinite()) first = i, ++w.health.nonFiniteParticles;
-  if (first == ps.size()) return Status::success();
+  if (first == ps.size()) {
+    refineSheets(w);
+    return Status::success();
+  }
   w.health.nonFinite = true;
   w.health.time = w.time;
   std::string where = "particle " + std::to_string(first);
@@ -437,6 +440,11 @@ size_t World::triangleCount(SheetId id) const {
   return s ? s->triangles.size() : 0;
 }
 
+uint64_t World::topologyVersion(SheetId id) const {
+  const SheetRecord* s = findSheet(*state_, id);
+  return s ? s->topologyVersion : UINT64_MAX;
+}
+
 static Status copyField(const WorldState& w, SheetId id, const std::vector<Vec3f>& field, std::span<Vec3> out) {
   const SheetRecord* s = findSheet(w, id);
   if (!s) return Status::error(StatusCode::kStaleId, "no such sheet");
@@ -477,6 +485,7 @@ SheetMeasures World::measure(SheetId id) const {
     *d = nan;
   m.momentum = m.angularMomentum = {float(nan), float(nan), float(nan)};
   m.plasticStencils = -1;
+  m.refinements = -1;
   return m;
 }
 

@@ -126,6 +126,15 @@ void forAwake(const WorldState& w, size_t begin, size_t end, ParticleOf&& partic
 // After a step of dt: a sheet that has been still for long enough falls asleep.
 void updateSleep(WorldState& w, float dt);
 
+// Refinement (refine.cpp). The triangles' neighbours and flat cosines of a sheet that
+// refines (SheetRecord); after a step, splits what the refining sheets ask for.
+inline constexpr uint32_t kNoTriangle = UINT32_MAX;
+void initRefinement(const WorldState& w, SheetRecord& sheet);
+void refineSheets(WorldState& w);
+// Splits the given edges of sheet k (slot pairs; their triangles all distinct), as a
+// refinement pass that chose them would (tests).
+void splitEdges(WorldState& w, uint32_t k, std::span<const std::array<uint32_t, 2>> edges);
+
 // One substep of DESIGN 1.1 (substep.cpp).
 void substep(WorldState& w, float h);
 // The strain cap's passes after a substep's iterations; returns whether any ran, each ending

@@ -42,6 +42,14 @@ struct SheetRecord {
   float meanEdgeLength = 0;  // m, of the rest mesh
   TetherShape tetherShape;   // the bake's cache
   bool sleeps = true;        // SheetDesc::sleep
+  // Refinement (refine.cpp): the settings with their defaults filled in; per triangle, its
+  // neighbour across side k (tri[k] -> tri[k + 1]; kNoTriangle on the boundary) and the
+  // cosine to its neighbours' normals below which it may ask for a split; what it has done.
+  RefineDesc refine;
+  std::vector<std::array<uint32_t, 3>> neighbours;  // with refinement only
+  std::vector<float> flatCosine;                    // with refinement only
+  uint64_t topologyVersion = 0;
+  int64_t splits = 0;
   // Whether the solve holds its stretch rigid: an inextensible sheet, or any sheet under plain
   // PBD, which solves every edge rigid whatever its compliance. Such a sheet has tethers and its
   // stencils project Bergou's full vector; the others bend along their normals only, their

@@ -84,6 +84,29 @@ TEST_CASE("bad input: numbers out of range", "[unit][input]") {
              Contains("sheet.material.collision_thickness: must be non-negative"));
 }
 
+TEST_CASE("bad input: sheet.refine names the field, and the API refuses the same", "[unit][input][refine]") {
+  CHECK(errorOf(kGood, {}, {R"(sheet.refine={"enabled":true,"max_particles":100,"min_edge":0.01,"max_splits_per_step":4})"}) == "");
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.refine.depth=2"}), Contains("sheet.refine.depth: unknown field"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.refine.max_particles=24"}),
+             Contains("sheet.refine.max_particles: must be at least the sheet's own 25 particles"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.refine.min_edge=0"}), Contains("sheet.refine.min_edge: must be positive"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.refine.min_edge=-1"}), Contains("sheet.refine.min_edge: must be positive"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.refine.max_splits_per_step=0"}), Contains("sheet.refine.max_splits_per_step"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.refine.enabled=1"}), Contains("sheet.refine.enabled: must be true or false"));
+  CHECK_THAT(errorOf(kGood, {}, {"sheet.refine.enabled=true", "sheet.material.stretch_compliance=1e-3"}),
+             Contains("sheet.refine: needs an inextensible sheet"));
+  World world;
+  SheetDesc desc = test::gridSheet(test::squareGrid(0.1f, 5));
+  desc.refine.enabled = true;
+  desc.refine.maxParticles = 24;
+  CHECK_THAT(world.addSheet(desc, nullptr).message, Contains("refine max_particles"));
+  desc.refine.maxParticles = 0, desc.refine.minEdge = -1;
+  CHECK_THAT(world.addSheet(desc, nullptr).message, Contains("refine min_edge"));
+  desc.refine.minEdge = 0, desc.refine.maxSplitsPerStep = 0;
+  CHECK_THAT(world.addSheet(desc, nullptr).message, Contains("refine max_splits_per_step"));
+  CHECK(world.info().particles == 0);  // nothing was added
+}
+
 TEST_CASE("scene: collision_thickness 0 asks for the default, as Material's 0 does", "[unit][input]") {
   const char* text = R"({"sheet": {"grid": {"size": [0.1, 0.1], "resolution": [5, 5]},
                                    "systems": ["stretch", "bend", "self_collision"]}})";

@@ -87,14 +87,18 @@ void Session::load(const std::filesystem::path& file, const std::vector<std::str
     return;
   }
   recorder_ = std::make_unique<MetricsRecorder>(scene_, *world_, sheet_);
-  triangles_.resize(world_->triangleCount(sheet_));
-  report(world_->copyTriangles(sheet_, triangles_));
-  rest_.resize(world_->particleCount(sheet_));
-  report(world_->copyRestPositions(sheet_, rest_));
+  topology_ = UINT64_MAX;
   refreshPositions();
 }
 
 void Session::refreshPositions() {
+  if (const uint64_t version = world_->topologyVersion(sheet_); version != topology_) {  // new, or refined
+    topology_ = version;
+    triangles_.resize(world_->triangleCount(sheet_));
+    report(world_->copyTriangles(sheet_, triangles_));
+    rest_.resize(world_->particleCount(sheet_));
+    report(world_->copyRestPositions(sheet_, rest_));
+  }
   positions_.resize(world_->particleCount(sheet_));
   report(world_->copyPositions(sheet_, positions_));
 }

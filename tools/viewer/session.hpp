@@ -87,6 +87,7 @@ class Session {
   double lastStepMs_ = 0;
   std::vector<Vec3> positions_, rest_;
   std::vector<std::array<uint32_t, 3>> triangles_;
+  uint64_t topology_ = UINT64_MAX;  // the sheet's topologyVersion that triangles_ and rest_ show
   std::optional<HandleId> handle_;
   uint32_t grabbed_ = 0;
   Vec3 planePoint_, planeNormal_, target_;

@@ -81,6 +81,13 @@ struct SolverSettings {
   bool operator==(const SolverSettings&) const = default;
 };
 
+struct RefineDesc {
+  bool enabled = false;
+  uint32_t maxParticles = 0;       // the most the sheet may grow to (>= its own count); 0: four times it
+  float minEdge = 0;               // m, no edge is split into halves shorter; 0: a quarter of the mean rest edge
+  uint32_t maxSplitsPerStep = 32;  // > 0
+};
+
 struct SheetDesc {
   std::vector<Vec3> positions;                     // rest positions, m
   std::vector<std::array<uint32_t, 3>> triangles;  // consistently oriented
@@ -93,6 +100,10 @@ struct SheetDesc {
   // exactly where it is and its steps cost a check, until a box, collider or handle near it
   // moves, the host changes it (pins, handles, targets, solver, gravity) or World::wake.
   bool sleep = true;
+  // Refinement while the sheet runs (World::topologyVersion): edges are split at their rest
+  // midpoints where the sheet bends sharply across them, so a crease can form along any line,
+  // not only along the mesh's edges.
+  RefineDesc refine;
 };
 
 struct Keyframe {
@@ -177,6 +188,7 @@ struct SheetMeasures {
   double maxPlasticCurvature = 0;  // max |k_p - k_rest|, 1/m
   double maxDamage = 0;            // max delta
   int64_t plasticStencils = 0;     // stencils that have yielded
+  int64_t refinements = 0;         // edges split since the sheet was added (SheetDesc::refine)
   bool finite = true;
   bool asleep = false;         // SheetDesc::sleep
 };
@@ -290,6 +302,10 @@ class World {
   Status copyRestPositions(SheetId sheet, std::span<Vec3> out) const;
   Status copyTriangles(SheetId sheet, std::span<std::array<uint32_t, 3>> out) const;
   size_t triangleCount(SheetId sheet) const;
+  // Counts the changes of a sheet's topology (refinement): 0 as added, one more after each
+  // step that split its edges; UINT64_MAX for a stale id. New particles come after the old
+  // ones, whose order never changes; copyTriangles gives the new triangles.
+  uint64_t topologyVersion(SheetId sheet) const;
   // Interleaved vertex buffer: vertex k's position at out[k * stride + positionOffset] and its
   // unit normal (area-weighted over its triangles) at out[k * stride + normalOffset], 3 floats
   // each, in the caller's vertex order.
