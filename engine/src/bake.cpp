@@ -14,9 +14,11 @@ namespace crease {
 
 namespace {
 
-// The banded layout of a colouring (SweepRanges) and the store order that realises it, or
-// false when some constraint reaches past the next band (the caller then uses one band).
-// The colouring covers the constraints not marked `late`; those go to the late set, last.
+// The banded layout of a colouring (SweepRanges) and the store order that realises it. A
+// constraint that reaches past the next band (a refined sheet's, whose new particles come
+// last) joins the overflow set; false when more than 1/16 of them do (the caller then uses
+// one band). The colouring covers the constraints not marked `late`; those go to the late
+// set, last.
 template <size_t N>
 bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> constraints,
                   std::span<const uint8_t> late, uint32_t bandSize, int bands, SweepRanges* ranges,
@@ -25,10 +27,8 @@ bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> c
   const auto slotOf = [&](uint32_t band) { return band % 2 == 0 ? band / 2 : uint32_t(evenBands) + band / 2; };
   const uint32_t colours = uint32_t(c.colours), overflowKey = uint32_t(bands) * colours;
   const bool hasLate = c.order.size() < constraints.size();
-  const uint32_t lateKey = overflowKey + (c.hasOverflow ? 1 : 0);
   std::vector<uint32_t> key(constraints.size());
-  for (size_t i = 0; i < late.size(); ++i)
-    if (late[i]) key[i] = lateKey;
+  size_t crossing = 0;  // constraints past the next band
   for (size_t r = 0; r + 1 < c.colourStart.size(); ++r)
     for (uint32_t k = c.colourStart[r]; k < c.colourStart[r + 1]; ++k) {
       const uint32_t i = c.order[k];
@@ -38,9 +38,15 @@ bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> c
       }
       const auto [lo, hi] = std::minmax_element(constraints[i].begin(), constraints[i].end());
       const uint32_t band = *lo / bandSize;
-      if (*hi / bandSize > band + 1) return false;
-      key[i] = slotOf(band) * colours + uint32_t(r);
+      const bool crosses = *hi / bandSize > band + 1;
+      crossing += crosses;
+      key[i] = crosses ? overflowKey : slotOf(band) * colours + uint32_t(r);
     }
+  if (16 * crossing > constraints.size()) return false;
+  const bool hasOverflow = c.hasOverflow || crossing > 0;
+  const uint32_t lateKey = overflowKey + (hasOverflow ? 1 : 0);
+  for (size_t i = 0; i < late.size(); ++i)
+    if (late[i]) key[i] = lateKey;
   // Counting sort by key, stable: within a range the constraints keep their order.
   ranges->start.assign(lateKey + (hasLate ? 2 : 1), 0);
   for (uint32_t k : key) ++ranges->start[k + 1];
@@ -49,7 +55,7 @@ bool bandedLayout(const Colouring& c, std::span<const std::array<uint32_t, N>> c
   order->resize(constraints.size());
   for (uint32_t i = 0; i < key.size(); ++i) (*order)[cursor[key[i]]++] = i;
   ranges->colours = c.colours;
-  ranges->hasOverflow = c.hasOverflow;
+  ranges->hasOverflow = hasOverflow;
   ranges->hasLate = hasLate;
   ranges->lowerBound = c.lowerBound;
   ranges->bands = bands;

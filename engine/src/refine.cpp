@@ -10,14 +10,17 @@
 // Cheap: no recolouring. Every constraint that gains m had both a and b before (edge a-b and
 // the five stencils around it), so no two of them share a colour, and m is in no other
 // coloured constraint: each keeps its colour and its slot, its other particle changed to m.
-// The new constraints (three edges, three stencils) join the overflow set, solved in order
-// after the colours. (The same holds for later splits: whoever gains a new particle shares
-// particles with every other constraint that gains it, and an original particle too, so
-// their bands are the same or adjacent and never run at once.) Only tethers, Jacobi's
-// adjacency and serial-gs's order, which name every particle, are rebuilt (the pins' bake).
+// The new constraints (an interior split's three edges and three stencils, a boundary
+// split's two and one) join the overflow set, solved in order after the colours. Later
+// splits too: a coloured constraint's triangles always lie inside the ones it had at the
+// bake, so every constraint that gains a new particle has the bake-time vertices of the
+// triangle or edge that holds it, and their bands are the same or adjacent (never run at
+// once). Only what names every particle is rebuilt (the pins' bake: tethers, Jacobi's
+// adjacency, serial-gs's order), and with the global step on, the whole layout.
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <tuple>
 
 #include "engine/src/world_internal.hpp"
 #include "systems/bending_kernel.hpp"
@@ -109,9 +112,10 @@ class SheetRefiner {
   // Sizing (ARCSim's curvature term): side k of triangle t asks to be split when |S u| >
   // kRefineAngle, u its rest vector and S the triangle's shape operator from the current
   // angles across its three sides, S = sum_h theta_h l_h / (2 A) p_h p_h^T (p_h the rest
-  // plane's unit normal to side h). Along a fold p . u = 0 for the fold's side: only the
-  // edges that cross a fold are split. Most triangles are flat enough to skip on three dot
-  // products (SheetRecord::flatCosine).
+  // plane's unit normal to side h). Along a fold p . u = 0 for the fold's side, so the edges
+  // that cross a fold ask (the longest-edge path may then split one along it). The angles
+  // are unsigned: a saddle asks for more than ARCSim's signed operator. Most triangles are
+  // flat enough to skip on three dot products (SheetRecord::flatCosine).
   std::vector<Split> choose() {
     const auto& tris = s_.triangles;
     normal_.resize(tris.size());
@@ -133,7 +137,7 @@ class SheetRefiner {
         if (sizes[k] > 1.0f) candidates.push_back({-sizes[k], {edgeKey(tris[t][k], tris[t][(k + 1) % 3]), t, k}});
     }
     std::sort(candidates.begin(), candidates.end(), [](const auto& p, const auto& q) {
-      return p.first != q.first ? p.first < q.first : p.second.key < q.second.key;
+      return std::tie(p.first, p.second.key, p.second.triangle) < std::tie(q.first, q.second.key, q.second.triangle);
     });
     std::vector<Split> splits;
     used_.assign(tris.size(), 0);
@@ -421,7 +425,8 @@ class SheetRefiner {
       } else if (uint32_t(t.key) < firstNew) {  // an old edge: its own stencil
         slot = source = find(t.key);
       }  // else new inside an old triangle: at rest
-      // x0 -> x1 runs lo -> hi along triangle 0 (buildSheetTopology's order).
+      // x0 -> x1 runs lo -> hi (in slots) along triangle 0; either way round gives the same
+      // angle, (x1, x0, x3, x2) being the same hinge.
       const uint32_t so = sideOf(tris[other], tris[t.triangle][t.side], tris[t.triangle][(t.side + 1) % 3]);
       const bool forward = tris[t.triangle][t.side] < tris[t.triangle][(t.side + 1) % 3];
       const auto& t0 = forward ? tris[t.triangle] : tris[other];
@@ -505,10 +510,16 @@ void splitEdges(WorldState& w, uint32_t k, std::span<const std::array<uint32_t, 
   SheetRecord& s = w.sheets[k];
   if (s.neighbours.empty()) initRefinement(w, s);  // a sheet without refinement (tests)
   std::vector<Split> splits;
+  std::vector<uint8_t> used(s.triangles.size(), 0);
   for (const auto& [a, b] : edges)
     for (uint32_t t = 0; t < s.triangles.size(); ++t)
       if (const uint32_t side = sideOf(s.triangles[t], a, b); side < 3) {
-        splits.push_back({t, side});
+        const uint32_t nb = s.neighbours[t][side];
+        if (!used[t] && (nb == kNoTriangle || !used[nb])) {  // one split a triangle, as a pass
+          used[t] = 1;
+          if (nb != kNoTriangle) used[nb] = 1;
+          splits.push_back({t, side});
+        }
         break;
       }
   if (!splits.empty()) SheetRefiner(w, k).apply(splits);

@@ -140,6 +140,15 @@ Status World::addSheet(const SheetDesc& desc, SheetId* id) {
   }
   SheetTopology topo;
   if (Status s = buildSheetTopology(desc.positions, desc.triangles, &topo); !s.ok()) return s;
+  if (refine.enabled && refine.minEdge != 0) {
+    // No split may make an edge the late set would take (bake.cpp), nor a triangle near float's grain.
+    double lengthSum = 0;
+    for (const auto& [a, b] : topo.edges) lengthSum += (toF(desc.positions[a]) - toF(desc.positions[b])).norm();
+    const double mean = lengthSum / double(topo.edges.size());
+    if (refine.minEdge < WorldState::kLateEdgeFraction * mean)
+      return invalid("refine min_edge (" + std::to_string(refine.minEdge) + " m) must be at least a tenth of the mean edge (" +
+                     std::to_string(mean) + " m)");
+  }
 
   SheetRecord sheet;
   sheet.particleBegin = uint32_t(w.particles.size());

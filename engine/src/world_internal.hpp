@@ -131,8 +131,8 @@ void updateSleep(WorldState& w, float dt);
 inline constexpr uint32_t kNoTriangle = UINT32_MAX;
 void initRefinement(const WorldState& w, SheetRecord& sheet);
 void refineSheets(WorldState& w);
-// Splits the given edges of sheet k (slot pairs; their triangles all distinct), as a
-// refinement pass that chose them would (tests).
+// Splits the given edges of sheet k (slot pairs) as a refinement pass that chose them would
+// (tests, benchmarks); an edge that shares a triangle with one before it is left whole.
 void splitEdges(WorldState& w, uint32_t k, std::span<const std::array<uint32_t, 2>> edges);
 
 // One substep of DESIGN 1.1 (substep.cpp).

@@ -169,3 +169,25 @@ TEST_CASE("refine: a snapshot from before a split is refused after it, and the w
   REQUIRE(world.step(1.0f / 60.0f).ok());
   CHECK(world.stateHash() == next);
 }
+
+TEST_CASE("refine: laying a refined sheet out again keeps its bands, the far-reaching constraints in the overflow set",
+          "[physics][refine]") {
+  const Scene scene = loadScene(test::scenePath("drape.json"), {"sheet.refine.enabled=true", "sheet.grid.resolution=[160,160]",
+                                                                "duration=0.25"});
+  World world;
+  const SheetId id = buildWorld(scene, world);
+  for (int64_t k = 0; k < scene.steps; ++k) REQUIRE(world.step(scene.dt).ok());
+  REQUIRE(world.measure(id).refinements > 100);
+  WorldState& w = stateOf(world);
+  const int bands = w.stretchSweep.bands;
+  REQUIRE(bands > 1);
+  w.needsBake |= kBakeLayout;  // as adding or removing a sheet does
+  REQUIRE(world.bake().ok());
+  CHECK(w.stretchSweep.bands == bands);
+  CHECK(w.bendSweep.bands == bands);
+  CHECK(world.info().stretchOverflow > 0);
+  const uint64_t hash = world.stateHash();
+  REQUIRE(world.step(scene.dt).ok());
+  CHECK(world.measure(id).finite);
+  CHECK(world.stateHash() != hash);
+}

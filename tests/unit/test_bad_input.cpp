@@ -102,6 +102,8 @@ TEST_CASE("bad input: sheet.refine names the field, and the API refuses the same
   CHECK_THAT(world.addSheet(desc, nullptr).message, Contains("refine max_particles"));
   desc.refine.maxParticles = 0, desc.refine.minEdge = -1;
   CHECK_THAT(world.addSheet(desc, nullptr).message, Contains("refine min_edge"));
+  desc.refine.minEdge = 1e-4f;  // the mean edge is 2.9 cm
+  CHECK_THAT(world.addSheet(desc, nullptr).message, Contains("refine min_edge") && Contains("a tenth of the mean edge"));
   desc.refine.minEdge = 0, desc.refine.maxSplitsPerStep = 0;
   CHECK_THAT(world.addSheet(desc, nullptr).message, Contains("refine max_splits_per_step"));
   CHECK(world.info().particles == 0);  // nothing was added
