@@ -164,7 +164,11 @@ class SheetRefiner {
   // Applies the splits (their triangles all distinct): particles, triangles and their
   // neighbours, edges, stencils, masses.
   void apply(const std::vector<Split>& splits) {
+    if (w_.preSplitStructure == 0) w_.preSplitStructure = structureHash(w_);
     const uint32_t first = s_.particleCount, n = uint32_t(splits.size());
+    for (const Split& sp : splits)
+      s_.splitLog.push_back({s_.triangles[sp.triangle][sp.side], s_.triangles[sp.triangle][(sp.side + 1) % 3]});
+    s_.splitPasses.push_back(n);
     insertParticles(n);
     s_.particleCount += n;
     auto& tris = s_.triangles;
@@ -507,21 +511,28 @@ class SheetRefiner {
 }  // namespace
 
 void splitEdges(WorldState& w, uint32_t k, std::span<const std::array<uint32_t, 2>> edges) {
+  // Splits speak of the baked layout (the pins' part may wait: restore replays on a copy it
+  // may put back, and that part's products it keeps).
+  if (w.needsBake & kBakeLayout) bake(w);
   SheetRecord& s = w.sheets[k];
   if (s.neighbours.empty()) initRefinement(w, s);  // a sheet without refinement (tests)
   std::vector<Split> splits;
   std::vector<uint8_t> used(s.triangles.size(), 0);
-  for (const auto& [a, b] : edges)
-    for (uint32_t t = 0; t < s.triangles.size(); ++t)
-      if (const uint32_t side = sideOf(s.triangles[t], a, b); side < 3) {
-        const uint32_t nb = s.neighbours[t][side];
-        if (!used[t] && (nb == kNoTriangle || !used[nb])) {  // one split a triangle, as a pass
-          used[t] = 1;
-          if (nb != kNoTriangle) used[nb] = 1;
-          splits.push_back({t, side});
-        }
-        break;
-      }
+  for (const auto& [a, b] : edges) {
+    // The triangle that runs a -> b (as the log names it), else either.
+    Split found{kNoTriangle, 0};
+    for (uint32_t t = 0; t < s.triangles.size() && found.triangle == kNoTriangle; ++t)
+      for (uint32_t side = 0; side < 3; ++side)
+        if (s.triangles[t][side] == a && s.triangles[t][(side + 1) % 3] == b) found = {t, side};
+    for (uint32_t t = 0; t < s.triangles.size() && found.triangle == kNoTriangle; ++t)
+      if (const uint32_t side = sideOf(s.triangles[t], a, b); side < 3) found = {t, side};
+    if (found.triangle == kNoTriangle) continue;
+    const uint32_t nb = s.neighbours[found.triangle][found.side];
+    if (used[found.triangle] || (nb != kNoTriangle && used[nb])) continue;  // one split a triangle, as a pass
+    used[found.triangle] = 1;
+    if (nb != kNoTriangle) used[nb] = 1;
+    splits.push_back(found);
+  }
   if (!splits.empty()) SheetRefiner(w, k).apply(splits);
 }
 

@@ -130,6 +130,8 @@ void updateSleep(WorldState& w, float dt);
 // refines (SheetRecord); after a step, splits what the refining sheets ask for.
 inline constexpr uint32_t kNoTriangle = UINT32_MAX;
 void initRefinement(const WorldState& w, SheetRecord& sheet);
+// What a snapshot must match: the arrays' sizes and the constraint order (world_io.cpp).
+uint64_t structureHash(const WorldState& w);
 void refineSheets(WorldState& w);
 // Splits the given edges of sheet k (slot pairs) as a refinement pass that chose them would
 // (tests, benchmarks); an edge that shares a triangle with one before it is left whole.

@@ -1,6 +1,7 @@
 // What a host reads out of a world besides positions: vertex buffers, snapshots, debug lines.
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -22,6 +23,8 @@ uint64_t fnvArray(const std::vector<T>& v, uint64_t h) {
   return fnv(v.data(), v.size() * sizeof(T), fnv(&n, sizeof n, h));
 }
 
+}  // namespace
+
 // What a snapshot must match: the arrays' sizes and the constraint order (fixed by the bake).
 uint64_t structureHash(const WorldState& w) {
   uint64_t h = fnvArray(w.edges.particles, fnvArray(w.stencils.particles, fnvArray(w.pinned, 0)));
@@ -42,12 +45,16 @@ uint64_t structureHash(const WorldState& w) {
   return h;
 }
 
+namespace {
+
 struct SnapshotHeader {
   char magic[4] = {'C', 'R', 'S', 'N'};
-  uint32_t version = 4;  // 4: the sheets' sleep, colliders, handles' anchors
+  uint32_t version = 5;  // 5: refinement's splits (4: the sheets' sleep, colliders, handles' anchors)
   uint64_t payloadSize = 0, structure = 0, payloadHash = 0;
+  uint64_t preSplitStructure = 0;  // the structure before the world's first split (its own if none)
 };
 
+// The payload: each sheet's splits (sized: log, passes), the time, then forEachDynamicArray's.
 std::vector<std::byte> serialize(WorldState& w) {
   if (w.needsBake) crease::bake(w);  // the constraint order a snapshot speaks of is the baked one
   std::vector<std::byte> out(sizeof(SnapshotHeader));
@@ -56,17 +63,19 @@ std::vector<std::byte> serialize(WorldState& w) {
     out.resize(at + n);
     if (n) std::memcpy(out.data() + at, p, n);
   };
-  append(&w.time, sizeof w.time);
   const auto fixed = [&](const auto& v) { append(v.data(), v.size() * sizeof(v[0])); };
   const auto sized = [&](const auto& v) {
     const uint64_t n = v.size();
     append(&n, sizeof n);
     fixed(v);
   };
+  for (const SheetRecord& s : w.sheets) sized(s.splitLog), sized(s.splitPasses);
+  append(&w.time, sizeof w.time);
   forEachDynamicArray(w, fixed, sized);
   SnapshotHeader header;
   header.payloadSize = out.size() - sizeof header;
   header.structure = structureHash(w);
+  header.preSplitStructure = w.preSplitStructure ? w.preSplitStructure : header.structure;
   header.payloadHash = fnv(out.data() + sizeof header, header.payloadSize);
   std::memcpy(out.data(), &header, sizeof header);
   return out;
@@ -115,6 +124,7 @@ size_t World::snapshotSize() const {
   if (w.needsBake) crease::bake(w);  // as serialize does (the size does not depend on the order)
   size_t n = sizeof(SnapshotHeader) + sizeof(w.time);
   const auto fixed = [&](const auto& v) { n += v.size() * sizeof(v[0]); };
+  for (const SheetRecord& s : w.sheets) n += 2 * sizeof(uint64_t), fixed(s.splitLog), fixed(s.splitPasses);
   forEachDynamicArray(w, fixed, [&](const auto& v) { n += sizeof(uint64_t), fixed(v); });
   return n;
 }
@@ -141,8 +151,76 @@ Status World::restore(std::span<const std::byte> in) {
   const std::byte* payload = in.data() + sizeof header;
   if (fnv(payload, header.payloadSize) != header.payloadHash) return invalid("snapshot is corrupted (checksum)");
   if (w.needsBake) crease::bake(w);
-  if (header.structure != structureHash(w))
-    return invalid("snapshot is of a different world (sheets, constraints, pins, boxes, colliders or handles differ)");
+  size_t at = 0;
+  bool ok = true;
+  auto take = [&](void* p, size_t n) {
+    ok = ok && n <= header.payloadSize - at;
+    if (ok && n) std::memcpy(p, payload + at, n);
+    at += ok ? n : 0;
+  };
+  const auto fixed = [&](auto&& v) { take(v.data(), v.size() * sizeof(v[0])); };
+  const auto sized = [&](auto& v) {
+    uint64_t n = 0;
+    take(&n, sizeof n);
+    ok = ok && n <= (header.payloadSize - at) / sizeof(v[0]);
+    if (ok) v.resize(n), fixed(v);
+  };
+  // A refined world's snapshot restores into one built the same way that has made only some
+  // of its splits (a fresh one, say): the rest are replayed, pass by pass, on a copy kept to
+  // put back if anything after fails.
+  struct Splits {
+    std::vector<std::array<uint32_t, 2>> log;
+    std::vector<uint32_t> passes;
+  };
+  std::vector<Splits> splits(w.sheets.size());
+  for (Splits& s : splits) sized(s.log), sized(s.passes);
+  struct Topology {
+    ParticleStore particles;
+    std::vector<uint8_t> pinned;
+    EdgeStore edges;
+    StencilStore stencils;
+    std::vector<SheetRecord> sheets;
+    SweepRanges stretchSweep, bendSweep;
+    std::vector<HandleState> handles;
+    uint8_t needsBake;
+    uint64_t preSplitStructure;
+  };
+  std::optional<Topology> before;
+  const auto fail = [&](const std::string& why) {
+    if (before) {
+      w.particles = std::move(before->particles), w.pinned = std::move(before->pinned), w.edges = std::move(before->edges);
+      w.stencils = std::move(before->stencils), w.sheets = std::move(before->sheets);
+      w.stretchSweep = std::move(before->stretchSweep), w.bendSweep = std::move(before->bendSweep);
+      w.handles = std::move(before->handles), w.needsBake = before->needsBake;
+      w.preSplitStructure = before->preSplitStructure;
+      w.strainCap = {};
+    }
+    return invalid(why);
+  };
+  if (const uint64_t structure = structureHash(w); ok && header.structure != structure) {
+    const uint64_t own = w.preSplitStructure ? w.preSplitStructure : structure;
+    bool prefix = header.preSplitStructure == own && w.solver.global == GlobalSolve::kOff;
+    for (size_t k = 0; k < splits.size() && prefix; ++k) {
+      const SheetRecord& s = w.sheets[k];
+      prefix = s.splitPasses.size() <= splits[k].passes.size() && s.splitLog.size() <= splits[k].log.size() &&
+               std::equal(s.splitPasses.begin(), s.splitPasses.end(), splits[k].passes.begin()) &&
+               std::equal(s.splitLog.begin(), s.splitLog.end(), splits[k].log.begin());
+    }
+    if (!prefix)
+      return invalid("snapshot is of a different world (sheets, constraints, pins, boxes, colliders, handles or splits "
+                     "differ; a refined world's snapshot restores into one with some of its splits, not more)");
+    before = Topology{w.particles, w.pinned, w.edges, w.stencils, w.sheets, w.stretchSweep, w.bendSweep, w.handles,
+                      w.needsBake, w.preSplitStructure};
+    for (uint32_t k = 0; k < splits.size(); ++k) {
+      size_t first = w.sheets[k].splitLog.size();
+      for (size_t pass = w.sheets[k].splitPasses.size(); pass < splits[k].passes.size(); ++pass) {
+        const size_t count = std::min<size_t>(splits[k].passes[pass], splits[k].log.size() - first);
+        splitEdges(w, k, std::span(splits[k].log).subspan(first, count));
+        first += count;
+      }
+    }
+    if (structureHash(w) != header.structure) return fail("snapshot's splits do not replay onto this world");
+  }
 
   // Read into a copy, then swap it in: a bad buffer leaves the world as it was.
   struct Copy {
@@ -161,39 +239,25 @@ Status World::restore(std::span<const std::byte> in) {
         if (kind == Field::kState) copy = field;
       },
       c.stencils, w.stencils);
-  size_t at = 0;
-  bool ok = true;
-  auto take = [&](void* p, size_t n) {
-    ok = ok && n <= header.payloadSize - at;
-    if (ok && n) std::memcpy(p, payload + at, n);
-    at += ok ? n : 0;
-  };
   take(&c.time, sizeof c.time);
-  const auto fixed = [&](auto&& v) { take(v.data(), v.size() * sizeof(v[0])); };
-  const auto sized = [&](auto& v) {
-    uint64_t n = 0;
-    take(&n, sizeof n);
-    ok = ok && n <= (header.payloadSize - at) / sizeof(v[0]);
-    if (ok) v.resize(n), fixed(v);
-  };
   forEachDynamicArray(c, fixed, sized);
-  if (!ok || at != header.payloadSize) return invalid("snapshot payload does not match its world");
+  if (!ok || at != header.payloadSize) return fail("snapshot payload does not match its world");
   // A checksum is no guarantee: what would break the solver's assumptions is refused.
   for (size_t i = 0; i < c.particles.size(); ++i) {
     const bool finite = c.particles.predicted[i].allFinite() && c.particles.position[i].allFinite() &&
                         c.particles.velocity[i].allFinite() && c.particles.inverseMass(i) >= 0;
     if (!finite || (w.pinned[i] && c.particles.inverseMass(i) != 0))
-      return invalid("snapshot particle " + std::to_string(i) + " is not finite, or has mass where it is pinned");
+      return fail("snapshot particle " + std::to_string(i) + " is not finite, or has mass where it is pinned");
   }
   for (const ColliderState& s : c.colliders)
     if (!s.translation.allFinite() || !s.displacement.allFinite() || !(s.friction >= 0) || !std::isfinite(s.friction))
-      return invalid("snapshot collider state is malformed");
+      return fail("snapshot collider state is malformed");
   for (const SheetSleep& s : c.sleep)
     if (s.asleep > 1 || !(s.stillFor >= 0) || !std::isfinite(s.stillFor) || !s.lo.allFinite() || !s.hi.allFinite())
-      return invalid("snapshot sleep state is malformed");
+      return fail("snapshot sleep state is malformed");
   for (const HandleState& h : c.handles) {
     const bool anchored = std::all_of(h.anchor.begin(), h.anchor.end(), [](const Vec3f& a) { return a.allFinite(); });
-    if (h.driving > 1 || !anchored) return invalid("snapshot handle state is malformed");
+    if (h.driving > 1 || !anchored) return fail("snapshot handle state is malformed");
   }
   for (const auto& keys : [&] {
          std::vector<const std::vector<KeyframeF>*> all;
@@ -204,7 +268,7 @@ Status World::restore(std::span<const std::byte> in) {
        }())
     for (size_t k = 0; k < keys->size(); ++k)
       if (!std::isfinite((*keys)[k].time) || !(*keys)[k].offset.allFinite() || (k > 0 && (*keys)[k].time < (*keys)[k - 1].time))
-        return invalid("snapshot keyframes are malformed");
+        return fail("snapshot keyframes are malformed");
   w.time = c.time;
   w.particles = std::move(c.particles);
   StencilStore::forEachField(

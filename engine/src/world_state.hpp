@@ -50,6 +50,10 @@ struct SheetRecord {
   std::vector<float> flatCosine;                    // with refinement only
   uint64_t topologyVersion = 0;
   int64_t splits = 0;
+  // Every split so far, as the side (a, b) of the triangle that was split (slots), and how
+  // many each pass made: a snapshot carries them, and restore replays what a world lacks.
+  std::vector<std::array<uint32_t, 2>> splitLog;
+  std::vector<uint32_t> splitPasses;
   // Whether the solve holds its stretch rigid: an inextensible sheet, or any sheet under plain
   // PBD, which solves every edge rigid whatever its compliance. Such a sheet has tethers and its
   // stencils project Bergou's full vector; the others bend along their normals only, their
@@ -232,6 +236,8 @@ class WorldState {
   // false: every pass of the strain cap visits every edge and runs the box pass over every
   // particle (the self-contacts are the same either way; tests compare the two).
   bool strainCapActiveSet = true;
+  // The structure hash (world_io.cpp) just before the world's first split; 0 before one.
+  uint64_t preSplitStructure = 0;
 };
 
 // World's private implementation is the engine's state.

@@ -145,6 +145,35 @@ TEST_CASE("refine: runs are bit-identical at 1 and 2 threads on a sheet large en
   CHECK(two.stateHash == one.stateHash);
 }
 
+TEST_CASE("refine: a fresh world restores a refined world's snapshot (its splits replayed) and goes on bit for bit",
+          "[physics][refine]") {
+  const Scene scene = loadScene(test::scenePath("fold_across.json"), {"sheet.refine.enabled=true"});
+  World a;
+  const SheetId id = buildWorld(scene, a);
+  for (int k = 0; k < 50; ++k) REQUIRE(a.step(scene.dt).ok());  // 0.83 s: folding over, refining
+  REQUIRE(a.measure(id).refinements > 20);
+  std::vector<std::byte> snapshot(a.snapshotSize());
+  REQUIRE(a.snapshot(snapshot).ok());
+  for (int k = 0; k < 20; ++k) REQUIRE(a.step(scene.dt).ok());
+  World b;
+  const SheetId same = buildWorld(scene, b);
+  for (int k = 0; k < 3; ++k) REQUIRE(b.step(scene.dt).ok());  // the first of a's splits: replayed are the rest
+  REQUIRE(b.measure(same).refinements < a.measure(id).refinements);
+  REQUIRE(b.restore(snapshot).ok());
+  CHECK(b.particleCount(same) == 144 + size_t(b.measure(same).refinements));
+  for (int k = 0; k < 20; ++k) REQUIRE(b.step(scene.dt).ok());
+  CHECK(b.stateHash() == a.stateHash());
+  CHECK(b.measure(same).refinements == a.measure(id).refinements);
+  CHECK(b.topologyVersion(same) > 0);
+  // A corrupted copy is refused before anything is replayed: the world is left as it was.
+  World c;
+  const SheetId third = buildWorld(scene, c);
+  std::vector<std::byte> bad = snapshot;
+  bad.back() ^= std::byte{1};
+  CHECK_FALSE(c.restore(bad).ok());
+  CHECK(c.particleCount(third) == 144);
+}
+
 TEST_CASE("refine: a snapshot from before a split is refused after it, and the world is left as it was",
           "[physics][refine]") {
   World world;
