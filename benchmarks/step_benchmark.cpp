@@ -224,12 +224,14 @@ void BM_Sleep(benchmark::State& state) {
   state.counters["ratio_beside"] = both / awake;  // an asleep sheet beside an awake one: about 1
 }
 
-// Refinement (SheetDesc::refine) at n x n on a box. The sizing pass: a step of a sheet with
-// refinement on that finds nothing to split, against one with it off. A split: eight edges
-// split (engine/src/refine.cpp's splitEdges, as a pass that chose them does) and the step
-// after, which bakes the pins' part, against a steady step of the same world.
+// Refinement (SheetDesc::refine) at n x n on a box, with two corners pinned or none. The
+// sizing pass: a step of a sheet with refinement on that finds nothing to split, against one
+// with it off. A split: eight edges split (engine/src/refine.cpp's splitEdges, as a pass
+// that chose them does) and the step after (with pins, it rebuilds the tethers), against a
+// steady step of the same world.
 void BM_Refine(benchmark::State& state) {
   const int n = int(state.range(0));
+  const bool pinned = state.range(1) != 0;
   World worlds[2];  // refinement off, on
   SheetId ids[2];
   for (int k = 0; k < 2; ++k) {
@@ -240,6 +242,8 @@ void BM_Refine(benchmark::State& state) {
     s.refine.enabled = k == 1;
     must(worlds[k].addSheet(s, &ids[k]));
     must(worlds[k].addBox({{-1, -0.1f, -1}, {float(n), 0, float(n)}, 0.5f, {}}, nullptr));
+    const uint32_t corners[] = {0, uint32_t(n - 1)};
+    if (pinned) must(worlds[k].pin(ids[k], corners));
     for (int step = 0; step < 10; ++step) must(worlds[k].step(1.0f / 60.0f));
   }
   const auto timed = [](auto&& f) {
@@ -291,7 +295,7 @@ BENCHMARK(BM_Hitch)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
-BENCHMARK(BM_Refine)->ArgName("n")->Arg(64)->Arg(128)->Iterations(60)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Refine)->ArgNames({"n", "pinned"})->ArgsProduct({{64, 128}, {0, 1}})->Iterations(60)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Sleep)->ArgName("n")->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 BENCHMARK_MAIN();
