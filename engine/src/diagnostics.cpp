@@ -13,7 +13,7 @@ namespace crease {
 SheetMeasures measureSheet(const WorldState& w, const SheetRecord& sheet) {
   SheetMeasures m;
   m.asleep = w.sleep[&sheet - w.sheets.data()].asleep != 0;
-  m.refinements = sheet.splits;
+  m.refinements = int64_t(sheet.splitLog.size());
   const ParticleStore& ps = w.particles;
   const uint32_t begin = sheet.particleBegin, end = sheet.particleBegin + sheet.particleCount;
   auto mine = [&](uint32_t i) { return i >= begin && i < end; };

@@ -107,7 +107,8 @@ float flatCosine(std::span<const Vec3f> rest, const std::array<uint32_t, 3>& t) 
 
 class SheetRefiner {
  public:
-  SheetRefiner(WorldState& w, uint32_t k) : w_(w), k_(k), s_(w.sheets[k]) {}
+  SheetRefiner(WorldState& w, uint32_t k)
+      : w_(w), k_(k), s_(w.sheets[k]), normal_(w.refineNormals), length_(w.refineNormalLengths) {}
 
   // Sizing (ARCSim's curvature term): side k of triangle t asks to be split when |S u| >
   // kRefineAngle, u its rest vector and S the triangle's shape operator from the current
@@ -140,6 +141,7 @@ class SheetRefiner {
       return std::tie(p.first, p.second.key, p.second.triangle) < std::tie(q.first, q.second.key, q.second.triangle);
     });
     std::vector<Split> splits;
+    if (candidates.empty()) return splits;
     used_.assign(tris.size(), 0);
     const size_t worldRoom = w_.maxParticles - std::min(w_.maxParticles, w_.particles.size());
     const size_t room = std::min<size_t>(s_.refine.maxParticles - std::min(s_.refine.maxParticles, s_.particleCount), worldRoom);
@@ -229,8 +231,6 @@ class SheetRefiner {
     relumpMasses();
     if (s_.systems & kSystemSelfCollision) s_.selfCollision = buildSelfCollisionMesh(tris, s_.particleBegin, s_.particleCount);
     s_.tetherShape = {};
-    ++s_.topologyVersion;
-    s_.splits += n;
     // What names every particle or constraint is rebuilt: tethers (their shapes too), Jacobi's
     // adjacency, serial-gs's order, the global step's factor, the strain cap's scratch.
     const bool jacobiOrSerial = w_.solver.method == SolverMethod::kJacobi || w_.solver.method == SolverMethod::kSerialGaussSeidel;
@@ -502,8 +502,8 @@ class SheetRefiner {
   WorldState& w_;
   uint32_t k_;
   SheetRecord& s_;
-  std::vector<Vec3f> normal_;  // per triangle, current, not normalised (twice the area)
-  std::vector<float> length_;  // their lengths
+  std::vector<Vec3f>& normal_;  // WorldState::refineNormals
+  std::vector<float>& length_;  // WorldState::refineNormalLengths
   std::vector<uint8_t> used_;  // per triangle: in a split of this pass
   std::vector<Half> halves_;
 };

@@ -442,7 +442,7 @@ size_t World::triangleCount(SheetId id) const {
 
 uint64_t World::topologyVersion(SheetId id) const {
   const SheetRecord* s = findSheet(*state_, id);
-  return s ? s->topologyVersion : UINT64_MAX;
+  return s ? s->splitPasses.size() : UINT64_MAX;
 }
 
 static Status copyField(const WorldState& w, SheetId id, const std::vector<Vec3f>& field, std::span<Vec3> out) {

@@ -6,6 +6,7 @@
 #include <tbb/partitioner.h>
 
 #include <cmath>
+#include <ranges>
 #include <string>
 #include <tuple>
 #include <type_traits>
@@ -109,13 +110,7 @@ void forAwake(const WorldState& w, size_t begin, size_t end, ParticleOf&& partic
     if (!w.sleep[k].asleep) continue;
     const uint32_t lo = w.sheets[k].particleBegin, hi = lo + w.sheets[k].particleCount;
     const auto firstAtOrPast = [&](size_t from, uint32_t particle) {
-      size_t count = end - from;
-      while (count > 0) {
-        const size_t half = count / 2;
-        if (particleOf(from + half) < particle) from += half + 1, count -= half + 1;
-        else count = half;
-      }
-      return from;
+      return *std::ranges::partition_point(std::views::iota(from, end), [&](size_t i) { return particleOf(i) < particle; });
     };
     const size_t first = firstAtOrPast(begin, lo), last = firstAtOrPast(first, hi);
     if (first > begin) body(begin, first);

@@ -44,14 +44,13 @@ struct SheetRecord {
   bool sleeps = true;        // SheetDesc::sleep
   // Refinement (refine.cpp): the settings with their defaults filled in; per triangle, its
   // neighbour across side k (tri[k] -> tri[k + 1]; kNoTriangle on the boundary) and the
-  // cosine to its neighbours' normals below which it may ask for a split; what it has done.
+  // cosine to its neighbours' normals below which it may ask for a split.
   RefineDesc refine;
   std::vector<std::array<uint32_t, 3>> neighbours;  // with refinement only
   std::vector<float> flatCosine;                    // with refinement only
-  uint64_t topologyVersion = 0;
-  int64_t splits = 0;
   // Every split so far, as the side (a, b) of the triangle that was split (slots), and how
-  // many each pass made: a snapshot carries them, and restore replays what a world lacks.
+  // many each pass made (one pass, one topology version): a snapshot carries them, and
+  // restore replays what a world lacks.
   std::vector<std::array<uint32_t, 2>> splitLog;
   std::vector<uint32_t> splitPasses;
   // Whether the solve holds its stretch rigid: an inextensible sheet, or any sheet under plain
@@ -238,6 +237,10 @@ class WorldState {
   bool strainCapActiveSet = true;
   // The structure hash (world_io.cpp) just before the world's first split; 0 before one.
   uint64_t preSplitStructure = 0;
+  // Refinement's sizing pass, kept between steps so a step allocates nothing: each triangle's
+  // current normal (not normalised: twice its area) and that normal's length.
+  std::vector<Vec3f> refineNormals;
+  std::vector<float> refineNormalLengths;
 };
 
 // World's private implementation is the engine's state.
