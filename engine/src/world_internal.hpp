@@ -6,7 +6,6 @@
 #include <tbb/partitioner.h>
 
 #include <cmath>
-#include <ranges>
 #include <string>
 #include <tuple>
 #include <type_traits>
@@ -110,7 +109,14 @@ void forAwake(const WorldState& w, size_t begin, size_t end, ParticleOf&& partic
     if (!w.sleep[k].asleep) continue;
     const uint32_t lo = w.sheets[k].particleBegin, hi = lo + w.sheets[k].particleCount;
     const auto firstAtOrPast = [&](size_t from, uint32_t particle) {
-      return *std::ranges::partition_point(std::views::iota(from, end), [&](size_t i) { return particleOf(i) < particle; });
+      // Bisection by hand: clang 14's concepts reject libstdc++ 12's iota_view.
+      size_t below = from, atOrPast = end;
+      while (below < atOrPast) {
+        const size_t mid = below + (atOrPast - below) / 2;
+        if (particleOf(mid) < particle) below = mid + 1;
+        else atOrPast = mid;
+      }
+      return below;
     };
     const size_t first = firstAtOrPast(begin, lo), last = firstAtOrPast(first, hi);
     if (first > begin) body(begin, first);
