@@ -49,6 +49,7 @@ find_library(METIS_LIBRARY metis REQUIRED)
 add_library(crease_engine
   engine/src/world.cpp
   engine/src/sheets.cpp
+  engine/src/bodies.cpp
   engine/src/bake.cpp
   engine/src/substep.cpp
   engine/src/strain_cap.cpp

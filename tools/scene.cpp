@@ -4,85 +4,33 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
 #include "tools/obj_loader.hpp"
+#include "tools/scene_field.hpp"
 
 namespace crease {
 namespace {
 
-using Json = nlohmann::json;
+// The names the scene and the command line give the solver's methods and global solves.
+constexpr std::pair<const char*, SolverMethod> kMethods[] = {{"colored-gs", SolverMethod::kColoredGaussSeidel},
+                                                             {"serial-gs", SolverMethod::kSerialGaussSeidel},
+                                                             {"jacobi", SolverMethod::kJacobi},
+                                                             {"pbd", SolverMethod::kPbd}};
+constexpr std::pair<const char*, GlobalSolve> kGlobalSolves[] = {{"direct", GlobalSolve::kDirect}, {"off", GlobalSolve::kOff}};
 
-// A position in the document: the JSON value and its dotted path, for messages.
-struct Field {
-  const Json& value;
-  std::string path;
-  const std::string& file;
-
-  [[noreturn]] void fail(const std::string& what) const {
-    throw SceneError(file + ": " + (path.empty() ? std::string("scene") : path) + ": " + what);
+// The value named by the field's string among `named`, or an error listing the names.
+template <class T, size_t N>
+T parseName(const Field& f, const std::pair<const char*, T> (&named)[N], const char* what) {
+  const std::string name = f.string();
+  std::string known;
+  for (const auto& [n, value] : named) {
+    if (name == n) return value;
+    known += std::string(known.empty() ? "" : ", ") + n;
   }
-  std::string child(const std::string& key) const { return path.empty() ? key : path + "." + key; }
-
-  const Json& object(std::initializer_list<const char*> allowed) const {
-    if (!value.is_object()) fail("must be an object");
-    for (const auto& item : value.items()) {
-      const std::string& key = item.key();  // (clang 14 cannot capture a structured binding)
-      if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
-        std::string list;
-        for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
-        Field{item.value(), child(key), file}.fail("unknown field (known here: " + list + ")");
-      }
-    }
-    return value;
-  }
-  bool has(const char* key) const { return value.contains(key); }
-  Field operator[](const char* key) const { return {value.at(key), child(key), file}; }
-  Field at(size_t i) const { return {value.at(i), path + "[" + std::to_string(i) + "]", file}; }
-
-  double number() const {
-    if (!value.is_number()) fail("must be a number");
-    const double v = value.get<double>();
-    if (!std::isfinite(v) || std::abs(v) > 3.4e38) fail("must be finite");
-    return v;
-  }
-  double positive() const {
-    const double v = number();
-    if (v <= 0) fail("must be positive (got " + value.dump() + ")");
-    return v;
-  }
-  double nonNegative() const {
-    const double v = number();
-    if (v < 0) fail("must be non-negative (got " + value.dump() + ")");
-    return v;
-  }
-  int64_t integer(int64_t lo, int64_t hi) const {
-    if (!value.is_number_integer()) fail("must be an integer");
-    if (value.is_number_unsigned() && value.get<uint64_t>() > uint64_t(INT64_MAX)) fail("is too large");
-    const int64_t v = value.get<int64_t>();
-    if (v < lo || v > hi) fail("must be between " + std::to_string(lo) + " and " + std::to_string(hi) + " (got " +
-                               std::to_string(v) + ")");
-    return v;
-  }
-  std::string string() const {
-    if (!value.is_string()) fail("must be a string");
-    return value.get<std::string>();
-  }
-  size_t arraySize(size_t lo, size_t hi) const {
-    if (!value.is_array()) fail("must be an array");
-    if (value.size() < lo || value.size() > hi) {
-      if (lo == hi) fail("must have " + std::to_string(lo) + " elements");
-      fail("must have between " + std::to_string(lo) + " and " + std::to_string(hi) + " elements");
-    }
-    return value.size();
-  }
-  Vec3 vec3() const {
-    arraySize(3, 3);
-    return {float(at(0).number()), float(at(1).number()), float(at(2).number())};
-  }
-};
+  f.fail("unknown " + std::string(what) + " '" + name + "' (known: " + known + ")");
+}
 
 std::string lineColumn(const std::string& text, size_t byte) {
   size_t line = 1, column = 1;
@@ -323,6 +271,46 @@ std::vector<uint32_t> parseSelection(const Field& f, const Scene& scene, const s
   return out;
 }
 
+// sheet.refine, for the sheet parsed so far (its particles and material).
+RefineDesc parseRefine(const Field& r, const SheetDesc& sheet, size_t maxParticles) {
+  r.object({"enabled", "max_particles", "min_edge", "max_splits_per_step"});
+  RefineDesc refine;
+  if (r.has("enabled")) refine.enabled = r["enabled"].boolean();
+  const size_t own = sheet.positions.size();
+  if (r.has("max_particles")) {
+    refine.maxParticles = uint32_t(r["max_particles"].integer(1, int64_t(maxParticles)));
+    if (refine.maxParticles < own)
+      r["max_particles"].fail("must be at least the sheet's own " + std::to_string(own) + " particles (got " +
+                              std::to_string(refine.maxParticles) + ")");
+  }
+  if (r.has("min_edge")) refine.minEdge = float(r["min_edge"].positive());
+  if (r.has("max_splits_per_step")) refine.maxSplitsPerStep = uint32_t(r["max_splits_per_step"].integer(1, 1 << 20));
+  if (refine.enabled && sheet.material.stretchCompliance > 0)
+    r.fail("needs an inextensible sheet (sheet.material.stretch_compliance 0)");
+  return refine;
+}
+
+void parseSolver(const Field& s, Scene& scene) {
+  s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "strain_cap", "chebyshev_rho", "global", "global_stiffness"});
+  if (s.has("relaxation")) {
+    const double omega = s["relaxation"].positive();
+    if (omega >= 2) s["relaxation"].fail("must be below 2");
+    scene.solver.relaxation = float(omega);
+  }
+  if (s.has("vectorize")) scene.solver.vectorize = s["vectorize"].boolean();
+  if (s.has("dt")) scene.dt = float(s["dt"].positive());
+  if (s.has("substeps")) scene.solver.substeps = int(s["substeps"].integer(1, 100000));
+  if (s.has("iterations")) scene.solver.iterations = int(s["iterations"].integer(1, 100000));
+  if (s.has("strain_cap")) scene.solver.strainCap = float(s["strain_cap"].nonNegativeBelow(1));
+  if (s.has("chebyshev_rho")) scene.solver.chebyshevRho = float(s["chebyshev_rho"].nonNegativeBelow(1));
+  if (s.has("damping")) scene.solver.damping = float(s["damping"].nonNegative());
+  if (s.has("global_stiffness")) scene.solver.globalStiffness = float(s["global_stiffness"].positive());
+  if (s.has("global")) scene.solver.global = parseName(s["global"], kGlobalSolves, "global solve");
+  if (s.has("method")) scene.solver.method = parseName(s["method"], kMethods, "method");
+  if (scene.solver.global != GlobalSolve::kOff && scene.solver.method == SolverMethod::kPbd)
+    s["global"].fail("must be \"off\" with method pbd (plain PBD has no compliance for it to honour)");
+}
+
 Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t maxParticles) {
   const std::string fileName = file.string();
   const Field root{doc, "", fileName};
@@ -339,10 +327,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
   if (!root.has("sheet")) root.fail("needs a sheet");
   const Field sheet = root["sheet"];
   sheet.object({"grid", "mesh", "material", "systems", "sleep", "refine"});
-  if (sheet.has("sleep")) {
-    if (!sheet["sleep"].value.is_boolean()) sheet["sleep"].fail("must be true or false");
-    scene.sheet.sleep = sheet["sleep"].value.get<bool>();
-  }
+  if (sheet.has("sleep")) scene.sheet.sleep = sheet["sleep"].boolean();
   if (sheet.has("grid") == sheet.has("mesh")) sheet.fail("needs exactly one of grid and mesh");
   std::vector<uint32_t> rowStart;
   if (sheet.has("grid")) {
@@ -365,26 +350,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     scene.sheet.triangles = std::move(mesh.triangles);
   }
   if (sheet.has("material")) scene.sheet.material = parseMaterial(sheet["material"]);
-  if (sheet.has("refine")) {
-    const Field r = sheet["refine"];
-    r.object({"enabled", "max_particles", "min_edge", "max_splits_per_step"});
-    RefineDesc& refine = scene.sheet.refine;
-    if (r.has("enabled")) {
-      if (!r["enabled"].value.is_boolean()) r["enabled"].fail("must be true or false");
-      refine.enabled = r["enabled"].value.get<bool>();
-    }
-    const size_t own = scene.sheet.positions.size();
-    if (r.has("max_particles")) {
-      refine.maxParticles = uint32_t(r["max_particles"].integer(1, int64_t(maxParticles)));
-      if (refine.maxParticles < own)
-        r["max_particles"].fail("must be at least the sheet's own " + std::to_string(own) + " particles (got " +
-                                std::to_string(refine.maxParticles) + ")");
-    }
-    if (r.has("min_edge")) refine.minEdge = float(r["min_edge"].positive());
-    if (r.has("max_splits_per_step")) refine.maxSplitsPerStep = uint32_t(r["max_splits_per_step"].integer(1, 1 << 20));
-    if (refine.enabled && scene.sheet.material.stretchCompliance > 0)
-      r.fail("needs an inextensible sheet (sheet.material.stretch_compliance 0)");
-  }
+  if (sheet.has("refine")) scene.sheet.refine = parseRefine(sheet["refine"], scene.sheet, maxParticles);
 
   if (root.has("boxes")) {
     const Field boxes = root["boxes"];
@@ -474,52 +440,7 @@ Scene parseDocument(const Json& doc, const std::filesystem::path& file, size_t m
     }
   }
 
-  if (root.has("solver")) {
-    const Field s = root["solver"];
-    s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "strain_cap", "chebyshev_rho", "global", "global_stiffness"});
-    if (s.has("relaxation")) {
-      const double omega = s["relaxation"].positive();
-      if (omega >= 2) s["relaxation"].fail("must be below 2");
-      scene.solver.relaxation = float(omega);
-    }
-    if (s.has("vectorize")) {
-      if (!s["vectorize"].value.is_boolean()) s["vectorize"].fail("must be true or false");
-      scene.solver.vectorize = s["vectorize"].value.get<bool>();
-    }
-    if (s.has("dt")) scene.dt = float(s["dt"].positive());
-    if (s.has("substeps")) scene.solver.substeps = int(s["substeps"].integer(1, 100000));
-    if (s.has("iterations")) scene.solver.iterations = int(s["iterations"].integer(1, 100000));
-    if (s.has("strain_cap")) {
-      const Field cap = s["strain_cap"];
-      scene.solver.strainCap = float(cap.nonNegative());
-      if (scene.solver.strainCap >= 1) cap.fail("must be below 1 (got " + cap.value.dump() + ")");
-    }
-    if (s.has("chebyshev_rho")) {
-      const Field rho = s["chebyshev_rho"];
-      scene.solver.chebyshevRho = float(rho.nonNegative());
-      if (scene.solver.chebyshevRho >= 1) rho.fail("must be below 1 (got " + rho.value.dump() + ")");
-    }
-    if (s.has("damping")) scene.solver.damping = float(s["damping"].nonNegative());
-    if (s.has("global_stiffness")) scene.solver.globalStiffness = float(s["global_stiffness"].positive());
-    if (s.has("global")) {
-      const Field g = s["global"];
-      const std::string name = g.string();
-      if (name == "direct") scene.solver.global = GlobalSolve::kDirect;
-      else if (name == "off") scene.solver.global = GlobalSolve::kOff;
-      else g.fail("unknown global solve '" + name + "' (known: direct, off)");
-    }
-    if (s.has("method")) {
-      const Field m = s["method"];
-      const std::string name = m.string();
-      if (name == "colored-gs") scene.solver.method = SolverMethod::kColoredGaussSeidel;
-      else if (name == "serial-gs") scene.solver.method = SolverMethod::kSerialGaussSeidel;
-      else if (name == "jacobi") scene.solver.method = SolverMethod::kJacobi;
-      else if (name == "pbd") scene.solver.method = SolverMethod::kPbd;
-      else m.fail("unknown method '" + name + "' (known: colored-gs, serial-gs, jacobi, pbd)");
-    }
-    if (scene.solver.global != GlobalSolve::kOff && scene.solver.method == SolverMethod::kPbd)
-      s["global"].fail("must be \"off\" with method pbd (plain PBD has no compliance for it to honour)");
-  }
+  if (root.has("solver")) parseSolver(root["solver"], scene);
   const double steps = std::round(scene.duration / double(scene.dt));
   if (steps > 1e7) root.fail("duration / dt gives more than 10,000,000 steps");
   scene.steps = std::max<int64_t>(1, int64_t(steps));
@@ -599,16 +520,13 @@ SheetId buildWorld(const Scene& scene, World& world) {
   return sheet;
 }
 
-std::string globalSolveName(GlobalSolve g) { return g == GlobalSolve::kDirect ? "direct" : "off"; }
-
-std::string methodName(SolverMethod m) {
-  switch (m) {
-    case SolverMethod::kColoredGaussSeidel: return "colored-gs";
-    case SolverMethod::kSerialGaussSeidel: return "serial-gs";
-    case SolverMethod::kJacobi: return "jacobi";
-    case SolverMethod::kPbd: return "pbd";
-  }
+template <class T, size_t N>
+static std::string nameOf(T value, const std::pair<const char*, T> (&named)[N]) {
+  for (const auto& [n, v] : named)
+    if (v == value) return n;
   return "unknown";
 }
+std::string globalSolveName(GlobalSolve g) { return nameOf(g, kGlobalSolves); }
+std::string methodName(SolverMethod m) { return nameOf(m, kMethods); }
 
 }  // namespace crease
