@@ -27,6 +27,9 @@ catch_discover_tests(crease_tests WORKING_DIRECTORY ${PROJECT_BINARY_DIR} TEST_S
 # the source tree (labelled `package`: they configure and build a project of their own).
 add_test(NAME "example: tools/examples/embed runs a host loop on the host's arena" COMMAND crease_embed_example)
 add_test(NAME "example: tools/examples/game_loop rolls a ball through paper and lifts a grabbed corner" COMMAND crease_game_loop)
+# The codebase's size and layering limits (file lengths, the substep's schedule, includes, README).
+add_test(NAME "layout: files, the substep's schedule, layering and README within their limits (tools/check_layout)"
+  COMMAND ${PROJECT_SOURCE_DIR}/tools/check_layout ${PROJECT_SOURCE_DIR})
 # The accuracy sweep's tool, on a handful of runs: every run must give a finite error.
 add_test(NAME "accuracy: tools/accuracy_speed --quick writes its CSV with a number in every row"
   COMMAND ${PROJECT_SOURCE_DIR}/tools/accuracy_speed --quick --out ${PROJECT_BINARY_DIR}/accuracy-quick
