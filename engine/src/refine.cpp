@@ -284,6 +284,10 @@ class SheetRefiner {
       const float theta = std::atan2(normal_[t].cross(normal_[nb]).norm(), normal_[t].dot(normal_[nb]));
       su += theta * e.norm() / twiceArea * p.dot(u) * p;
     }
+    // A plastic sheet refines only where it yields: the curl of a flap on its way over stays
+    // coarse, the line where the fold is pressed is split (|S u| / |u| is the curvature along u).
+    const PlasticMaterial& mat = w_.plasticMaterials[k_];
+    if (mat.plasticity && su.norm() < mat.yieldCurvature * u.norm()) return 0.0f;
     return su.norm() / kRefineAngle;
   }
 

@@ -131,6 +131,29 @@ TEST_CASE("refine: longest-edge bisection keeps the grid's right isosceles trian
   CHECK(smallest >= 45.0 - 1e-3);  // halves of a right isosceles triangle are right isosceles
 }
 
+TEST_CASE("refine: a plastic sheet refines only where it bends past its yield curvature", "[physics][refine]") {
+  // A 10 cm sheet rolled onto a cylinder of curvature 40 1/m (0.5 rad across each edge): an
+  // elastic sheet splits the edges across the roll; a plastic one only if it yields there.
+  const auto splitsAfterAStep = [](uint32_t systems, float yieldCurvature) {
+    World world;
+    REQUIRE(world.setGravity({0, 0, 0}).ok());
+    SheetDesc desc = test::gridSheet(test::squareGrid(0.1f, 9), systems);
+    desc.material.yieldCurvature = yieldCurvature;
+    desc.refine.enabled = true;
+    SheetId id;
+    REQUIRE(world.addSheet(desc, &id).ok());
+    const float radius = 1 / 40.0f;
+    for (Vec3f& x : stateOf(world).particles.position)
+      x = Vec3f(radius * std::sin(x.x() / radius), radius * (1 - std::cos(x.x() / radius)), x.z());
+    REQUIRE(world.step(1.0f / 60.0f).ok());
+    return world.measure(id).refinements;
+  };
+  const uint32_t elastic = kSystemStretch | kSystemBend, plastic = elastic | kSystemPlasticity;
+  CHECK(splitsAfterAStep(elastic, 10) > 0);
+  CHECK(splitsAfterAStep(plastic, 100) == 0);  // below yield: the roll stays coarse
+  CHECK(splitsAfterAStep(plastic, 20) > 0);
+}
+
 // In bands, swept in parallel: tagged for the TSan run too.
 TEST_CASE("refine: runs are bit-identical at 1 and 2 threads on a sheet large enough to sweep in parallel",
           "[physics][refine][determinism]") {
