@@ -230,9 +230,11 @@ class SheetRefiner {
     if ((s_.systems & kSystemBend) && s_.material.bendingStiffness > 0) updateStencils(touched, first);
     relumpMasses();
     if (s_.systems & kSystemSelfCollision) s_.selfCollision = buildSelfCollisionMesh(tris, s_.particleBegin, s_.particleCount);
-    s_.tetherShape = {};
-    // What names every particle or constraint is rebuilt: tethers (their shapes too), Jacobi's
-    // adjacency, serial-gs's order, the global step's factor, the strain cap's scratch.
+    // A rest midpoint keeps a flat sheet flat and its convex outline convex (a boundary split
+    // adds a point on a straight side): that shape holds. Any other is analysed again.
+    if (!s_.tetherShape.convex) s_.tetherShape = {};
+    // What names every particle or constraint is rebuilt: tethers, Jacobi's adjacency,
+    // serial-gs's order, the global step's factor, the strain cap's scratch.
     const bool jacobiOrSerial = w_.solver.method == SolverMethod::kJacobi || w_.solver.method == SolverMethod::kSerialGaussSeidel;
     if (w_.tethers.size() > 0 || jacobiOrSerial) w_.needsBake |= kBakePins;
     if (w_.solver.global != GlobalSolve::kOff) w_.needsBake |= kBakeLayout;

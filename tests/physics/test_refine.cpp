@@ -71,6 +71,42 @@ TEST_CASE("refine: split edges leave a sheet at rest exactly as it was, its mesh
   CHECK(m.bendingEnergy < 1e-12);
 }
 
+TEST_CASE("refine: a pinned sheet's tethers after splits are those of the refined mesh built afresh",
+          "[physics][refine][tethers]") {
+  // Two sheets: a flat square (convex: its tether shape is kept across splits) and an L
+  // (analysed again), each pinned at two corners and split along a row and the boundary.
+  for (const bool lShape : {false, true}) {
+    SheetDesc desc = test::gridSheet(test::squareGrid(0.1f, 7));
+    if (lShape) test::cutSheet(desc, [](float x, float z) { return x < 0.05f || z < 0.05f; });
+    const uint32_t pins[] = {0, uint32_t(lShape ? 6 : 48)};
+    World refined;
+    SheetId id;
+    REQUIRE(refined.addSheet(desc, &id).ok());
+    REQUIRE(refined.pin(id, pins).ok());
+    REQUIRE(refined.bake().ok());
+    std::vector<std::array<uint32_t, 2>> split = rowEdges(7, 1);
+    split.push_back({2, 3});
+    splitEdges(stateOf(refined), 0, split);
+    REQUIRE(refined.bake().ok());
+    SheetDesc again;
+    again.positions.resize(refined.particleCount(id));
+    again.triangles.resize(refined.triangleCount(id));
+    REQUIRE(refined.copyRestPositions(id, again.positions).ok());
+    REQUIRE(refined.copyTriangles(id, again.triangles).ok());
+    World fresh;
+    SheetId freshId;
+    REQUIRE(fresh.addSheet(again, &freshId).ok());
+    REQUIRE(fresh.pin(freshId, pins).ok());
+    REQUIRE(fresh.bake().ok());
+    const TetherStore &a = stateOf(refined).tethers, &b = stateOf(fresh).tethers;
+    REQUIRE(a.size() > 0);
+    CHECK(a.particle == b.particle);
+    CHECK(a.anchor == b.anchor);
+    CHECK(a.length == b.length);
+    CHECK(a.groupStart == b.groupStart);
+  }
+}
+
 TEST_CASE("refine: a split keeps the crease angle of the plastic folds it cuts and borders", "[physics][refine]") {
   // A 9 x 9 sheet given a 90 degree plastic fold along its middle row (z = 0.05), settled
   // without gravity; then the fold's hinges are split, and the sheet settles again.
