@@ -18,7 +18,8 @@ constexpr std::pair<const char*, SolverMethod> kMethods[] = {{"colored-gs", Solv
                                                              {"serial-gs", SolverMethod::kSerialGaussSeidel},
                                                              {"jacobi", SolverMethod::kJacobi},
                                                              {"pbd", SolverMethod::kPbd}};
-constexpr std::pair<const char*, GlobalSolve> kGlobalSolves[] = {{"direct", GlobalSolve::kDirect}, {"off", GlobalSolve::kOff}};
+constexpr std::pair<const char*, GlobalSolve> kGlobalSolves[] = {{"direct", GlobalSolve::kDirect},
+                                                                 {"off", GlobalSolve::kOff}};
 
 // The value named by the field's string among `named`, or an error listing the names.
 template <class T, size_t N>
@@ -291,7 +292,8 @@ RefineDesc parseRefine(const Field& r, const SheetDesc& sheet, size_t maxParticl
 }
 
 void parseSolver(const Field& s, Scene& scene) {
-  s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "strain_cap", "chebyshev_rho", "global", "global_stiffness"});
+  s.object({"dt", "substeps", "iterations", "method", "damping", "vectorize", "relaxation", "strain_cap",
+            "chebyshev_rho", "global", "global_stiffness"});
   if (s.has("relaxation")) {
     const double omega = s["relaxation"].positive();
     if (omega >= 2) s["relaxation"].fail("must be below 2");
