@@ -13,6 +13,9 @@
 namespace crease {
 namespace {
 
+using scene_field::Field;
+using scene_field::Json;
+
 // The names the scene and the command line give the solver's methods and global solves.
 constexpr std::pair<const char*, SolverMethod> kMethods[] = {{"colored-gs", SolverMethod::kColoredGaussSeidel},
                                                              {"serial-gs", SolverMethod::kSerialGaussSeidel},

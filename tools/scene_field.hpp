@@ -11,7 +11,7 @@
 #include "crease/world.hpp"
 #include "tools/scene_error.hpp"
 
-namespace crease {
+namespace crease::scene_field {
 
 using Json = nlohmann::json;
 
@@ -58,9 +58,10 @@ struct Field {
     if (v < 0) fail("must be non-negative (got " + value.dump() + ")");
     return v;
   }
-  double nonNegativeBelow(double limit) const {
+  double nonNegativeBelow(double limit) const {  // compared as the float the solver keeps
     const double v = nonNegative();
-    if (v >= limit) fail("must be below " + (std::ostringstream() << limit).str() + " (got " + value.dump() + ")");
+    if (float(v) >= float(limit))
+      fail("must be below " + (std::ostringstream() << limit).str() + " (got " + value.dump() + ")");
     return v;
   }
   bool boolean() const {
@@ -93,4 +94,4 @@ struct Field {
   }
 };
 
-}  // namespace crease
+}  // namespace crease::scene_field

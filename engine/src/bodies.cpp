@@ -3,7 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "engine/src/world_internal.hpp"
 #include "systems/kinematics_system.hpp"

@@ -270,13 +270,13 @@ class SheetRefiner {
     s_.flatCosine[t] = flatCosine(rests, s_.triangles[t]);
   }
 
-  // |S u| / kRefineAngle for side k of triangle t.
-  float sideSize(uint32_t t, uint32_t k) const {
+  // |S u| / kRefineAngle for side `side` of triangle t (0 where a plastic sheet is under yield).
+  float sideSize(uint32_t t, uint32_t side) const {
     const auto& tri = s_.triangles[t];
     const Vec3f r[3] = {rest(tri[0]), rest(tri[1]), rest(tri[2])};
     const Vec3f planeNormal = (r[1] - r[0]).cross(r[2] - r[0]);
     const float twiceArea = planeNormal.norm();
-    const Vec3f u = r[(k + 1) % 3] - r[k];
+    const Vec3f u = r[(side + 1) % 3] - r[side];
     Vec3f su = Vec3f::Zero();
     for (int h = 0; h < 3; ++h) {
       const uint32_t nb = s_.neighbours[t][h];
@@ -286,8 +286,9 @@ class SheetRefiner {
       const float theta = std::atan2(normal_[t].cross(normal_[nb]).norm(), normal_[t].dot(normal_[nb]));
       su += theta * e.norm() / twiceArea * p.dot(u) * p;
     }
-    // A plastic sheet refines only where it yields: the curl of a flap on its way over stays
-    // coarse, the line where the fold is pressed is split (|S u| / |u| is the curvature along u).
+    // A plastic sheet refines only where it bends past its yield curvature (|S u| / |u| is the
+    // curvature along u): a gentle curl on the way over stays coarse, a pressed fold is split.
+    // (This gate binds where the yield curvature times the side's length exceeds kRefineAngle.)
     const PlasticMaterial& mat = w_.plasticMaterials[k_];
     if (mat.plasticity && su.norm() < mat.yieldCurvature * u.norm()) return 0.0f;
     return su.norm() / kRefineAngle;

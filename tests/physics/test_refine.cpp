@@ -87,6 +87,7 @@ TEST_CASE("refine: a pinned sheet's tethers after splits are those of the refine
     std::vector<std::array<uint32_t, 2>> split = rowEdges(7, 1);
     split.push_back({2, 3});
     splitEdges(stateOf(refined), 0, split);
+    CHECK(stateOf(refined).sheets[0].tetherShape.analysed == !lShape);  // a square's shape is kept
     REQUIRE(refined.bake().ok());
     SheetDesc again;
     again.positions.resize(refined.particleCount(id));
