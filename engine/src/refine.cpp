@@ -133,7 +133,7 @@ class SheetRefiner {
         if (const uint32_t nb = s_.neighbours[t][h]; nb != kNoTriangle)
           flat = normal_[t].dot(normal_[nb]) > s_.flatCosine[t] * length_[t] * length_[nb];
       if (flat) continue;
-      const float sizes[3] = {sideSize(t, 0), sideSize(t, 1), sideSize(t, 2)};
+      const std::array<float, 3> sizes = sideSizes(t);
       for (uint32_t k = 0; k < 3; ++k)
         if (sizes[k] > 1.0f) candidates.push_back({-sizes[k], {edgeKey(tris[t][k], tris[t][(k + 1) % 3]), t, k}});
     }
@@ -270,28 +270,37 @@ class SheetRefiner {
     s_.flatCosine[t] = flatCosine(rests, s_.triangles[t]);
   }
 
-  // |S u| / kRefineAngle for side `side` of triangle t (0 where a plastic sheet is under yield).
-  float sideSize(uint32_t t, uint32_t side) const {
+  // |S u| / kRefineAngle for each side of triangle t (0 where a plastic sheet is under yield).
+  std::array<float, 3> sideSizes(uint32_t t) const {
     const auto& tri = s_.triangles[t];
     const Vec3f r[3] = {rest(tri[0]), rest(tri[1]), rest(tri[2])};
     const Vec3f planeNormal = (r[1] - r[0]).cross(r[2] - r[0]);
     const float twiceArea = planeNormal.norm();
-    const Vec3f u = r[(side + 1) % 3] - r[side];
-    Vec3f su = Vec3f::Zero();
+    // S = sum_h weight_h p_h p_h^T over the sides with a neighbour (weight 0 on the boundary).
+    float weight[3] = {0, 0, 0};
+    Vec3f p[3];
     for (int h = 0; h < 3; ++h) {
-      const uint32_t nb = s_.neighbours[t][h];
-      if (nb == kNoTriangle) continue;
       const Vec3f e = r[(h + 1) % 3] - r[h];
-      const Vec3f p = planeNormal.cross(e).normalized();
-      const float theta = std::atan2(normal_[t].cross(normal_[nb]).norm(), normal_[t].dot(normal_[nb]));
-      su += theta * e.norm() / twiceArea * p.dot(u) * p;
+      p[h] = planeNormal.cross(e).normalized();
+      if (const uint32_t nb = s_.neighbours[t][h]; nb != kNoTriangle) {
+        const float theta = std::atan2(normal_[t].cross(normal_[nb]).norm(), normal_[t].dot(normal_[nb]));
+        weight[h] = theta * e.norm() / twiceArea;
+      }
     }
     // A plastic sheet refines only where it bends past its yield curvature (|S u| / |u| is the
     // curvature along u): a gentle curl on the way over stays coarse, a pressed fold is split.
     // (This gate binds where the yield curvature times the side's length exceeds kRefineAngle.)
     const PlasticMaterial& mat = w_.plasticMaterials[k_];
-    if (mat.plasticity && su.norm() < mat.yieldCurvature * u.norm()) return 0.0f;
-    return su.norm() / kRefineAngle;
+    std::array<float, 3> sizes;
+    for (uint32_t side = 0; side < 3; ++side) {
+      const Vec3f u = r[(side + 1) % 3] - r[side];
+      Vec3f su = Vec3f::Zero();
+      for (int h = 0; h < 3; ++h)
+        if (s_.neighbours[t][h] != kNoTriangle) su += weight[h] * p[h].dot(u) * p[h];
+      const float bend = su.norm();
+      sizes[side] = mat.plasticity && bend < mat.yieldCurvature * u.norm() ? 0.0f : bend / kRefineAngle;
+    }
+    return sizes;
   }
 
   // The side of t with the longest rest length (the lowest side of equals).
